@@ -1,0 +1,1 @@
+"""rlops: environment-agnostic core (PDDL model, planner, schedulers, operator transforms)."""
