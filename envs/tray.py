@@ -42,6 +42,7 @@ RIM_WIDTH, RIM_ANGLE = 0.06, math.radians(45)
 SLOT_HALF = 0.0205                    # 4.1 cm throat
 SLOT_DEPTH = 0.01
 CHAMFER = 0.004                       # 4 mm x 45 deg lead-in: mouth 4.9 cm
+SLOT_FRICTION = 0.1                   # smooth slot lining (bevels and throat walls)
 SLOT_CENTRES = ((-0.075, 0.0), (0.075, 0.0))
 ROBOT_BASE = (-0.45, 0.0, 0.0)
 
@@ -161,14 +162,18 @@ class TrayCubesEnv(BaseEnv):
         wood = sapien.render.RenderMaterial(base_color=[0.55, 0.42, 0.3, 1])
         slot_floor = sapien.render.RenderMaterial(base_color=[0.9, 0.85, 0.7, 1])
 
-        def box(centre, half, q=(1, 0, 0, 0), mat=wood):
+        lining = sapien.pysapien.physx.PhysxMaterial(SLOT_FRICTION, SLOT_FRICTION, 0.0)
+
+        def box(centre, half, q=(1, 0, 0, 0), mat=wood, physx_mat=None):
             pose = sapien.Pose(p=centre, q=q)
-            b.add_box_collision(pose=pose, half_size=half)
+            b.add_box_collision(pose=pose, half_size=half, material=physx_mat)
             b.add_box_visual(pose=pose, half_size=half, material=mat)
 
         H, d, c = TRAY_HALF, SLOT_DEPTH, CHAMFER
         box((0, 0, -(FLOOR_THICKNESS + d) / 2), (H, H, (FLOOR_THICKNESS - d) / 2), mat=slot_floor)
-        for centre, half in _floor_boxes(SLOT_HALF, -d, -c) + _floor_boxes(SLOT_HALF + c, -c, 0):
+        for centre, half in _floor_boxes(SLOT_HALF, -d, -c):
+            box(centre, half, physx_mat=lining)
+        for centre, half in _floor_boxes(SLOT_HALF + c, -c, 0):
             box(centre, half)
         # 45-degree bevels: each box's top face is the plane from the throat edge (depth c) to the mouth edge.
         t, s = 0.004, c * math.sqrt(2) / 2
@@ -177,9 +182,9 @@ class TrayCubesEnv(BaseEnv):
             m, off = SLOT_HALF + c / 2, t / 2 * r     # mid-slope distance, half-thickness offset along normal
             for sign in (1, -1):
                 qy = (math.cos(-sign * math.pi / 8), 0, math.sin(-sign * math.pi / 8), 0)
-                box((cx + sign * (m + off), cy, -c / 2 - off), (s, SLOT_HALF + c, t / 2), qy)
+                box((cx + sign * (m + off), cy, -c / 2 - off), (s, SLOT_HALF + c, t / 2), qy, physx_mat=lining)
                 qx = (math.cos(sign * math.pi / 8), math.sin(sign * math.pi / 8), 0, 0)
-                box((cx, cy + sign * (m + off), -c / 2 - off), (SLOT_HALF + c, s, t / 2), qx)
+                box((cx, cy + sign * (m + off), -c / 2 - off), (SLOT_HALF + c, s, t / 2), qx, physx_mat=lining)
         # sloped rims, hinged at the floor edges
         half = (RIM_WIDTH / 2, H + RIM_WIDTH, 0.005)
         for sign in (1, -1):
