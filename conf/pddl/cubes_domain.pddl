@@ -1,7 +1,8 @@
 ; Cube world of "Hierarchical Reinforcement Learning Based on Planning Operators" (Tables I, II).
 ; Preconditions: the blue entries of Table II are a conjunction; a red ("or") entry is an
 ; alternative to that conjunction. rlops adds two frame conditions the paper leaves implicit:
-; a block with another block on it is not reached, grasped or lifted, and a slot holds one block.
+; a block with another block on it is not reached, grasped or lifted; the gripper reaches for one
+; block on the table at a time; a slot holds one block.
 (define (domain cubes)
   (:requirements :strips :typing :negative-preconditions :disjunctive-preconditions
                  :universal-preconditions :equality)
@@ -32,7 +33,8 @@
   (:action reach
     :parameters (?g - gripper ?b - block)
     :precondition (and (openGripper ?g) (not (graspable ?g ?b)) (onTable ?b)
-                       (forall (?x - block) (not (onTop ?x ?b))))
+                       (forall (?x - block) (not (onTop ?x ?b)))
+                       (forall (?x - block) (or (= ?x ?b) (not (graspable ?g ?x)) (not (onTable ?x)))))
     :effect (and (graspable ?g ?b) (onTable ?b)))
 
   (:action lift
