@@ -2,7 +2,8 @@
 ; Preconditions: the blue entries of Table II are a conjunction; a red ("or") entry is an
 ; alternative to that conjunction. rlops adds two frame conditions the paper leaves implicit:
 ; a block with another block on it is not reached, grasped or lifted; the gripper reaches for one
-; block on the table at a time; a slot holds one block.
+; block on the table at a time; a slot holds one block. move has no target (its reward has none):
+; "not above" means above nothing.
 (define (domain cubes)
   (:requirements :strips :typing :negative-preconditions :disjunctive-preconditions
                  :universal-preconditions :equality)
@@ -44,9 +45,9 @@
     :effect (and (not (onTable ?b)) (lifted ?b) (not (openGripper ?g))))
 
   (:action move
-    :parameters (?g - gripper ?b - block ?t - thing)
-    :precondition (and (not (= ?b ?t)) (not (openGripper ?g)) (graspable ?g ?b)
-                       (not (onTable ?b)) (lifted ?b) (not (above ?b ?t)))
+    :parameters (?g - gripper ?b - block)
+    :precondition (and (not (openGripper ?g)) (graspable ?g ?b) (not (onTable ?b)) (lifted ?b)
+                       (forall (?t - thing) (not (above ?b ?t))))
     :effect (and (lifted ?b) (moving ?b) (not (openGripper ?g))))
 
   (:action stack
