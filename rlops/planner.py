@@ -23,14 +23,16 @@ class Planner:
         self._pre = [(bits(p), bits(n)) for p, n in zip(task.pre_pos, task.pre_neg)]
         self._eff = [(bits(a), bits(d)) for a, d in zip(task.add, task.delete)]
         self._goal = [(bits(task.mask(p)), bits(task.mask(n))) for p, n in task.goal]
-        self._weights = 1 << np.arange(len(task.atoms), dtype=object)
         self._memo: dict[int, tuple[int, int]] = {}
         if self.plan(task.init) is None:
             raise PDDLError(f"{task._texts['problem'][0]}: the goal is unreachable from :init with the "
                             f"domain's operators ({', '.join(task.operators)})")
 
-    def key(self, state: torch.Tensor) -> int:
-        return int(np.dot(state.cpu().numpy().astype(object), self._weights))
+    @staticmethod
+    def keys(states: torch.Tensor) -> list[int]:
+        """One int per row of ``[B, P]`` bool states: bit i is atom column i."""
+        packed = np.packbits(states.reshape(-1, states.shape[-1]).cpu().numpy(), axis=1, bitorder="little")
+        return [int.from_bytes(row.tobytes(), "little") for row in packed]
 
     def _is_goal(self, s: int) -> bool:
         return any(s & p == p and not s & n for p, n in self._goal)
@@ -75,14 +77,13 @@ class Planner:
 
     def first_steps(self, states: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``[B, P]`` bool -> (first variant [B], plan length [B]); -1 where no plan exists."""
-        keys = np.dot(states.cpu().numpy().astype(object), self._weights)
-        out = np.array([self.lookup(int(k)) for k in keys], dtype=np.int64).reshape(-1, 2)
+        out = np.array([self.lookup(k) for k in self.keys(states)], dtype=np.int64).reshape(-1, 2)
         out = torch.from_numpy(out).to(states.device)
         return out[:, 0], out[:, 1]
 
     def plan(self, state: torch.Tensor) -> list[int] | None:
         """Whole plan (ground variant indices) from one state, or None when the goal is unreachable."""
-        key, steps = self.key(state), []
+        key, steps = self.keys(state[None])[0], []
         while True:
             v, length = self.lookup(key)
             if length == NO_PLAN:

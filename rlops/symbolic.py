@@ -70,19 +70,19 @@ class SymbolicTask:
         self.domain, self.problem = domain, problem
         self._texts = {"domain": (paths[0], domain_text), "problem": (paths[1], problem_text)}
         self._check_names()
-        self.type_parent = dict(domain.types)
-        self.objects = tuple(sorted(c.name for c in problem.objects))
-        self.object_type = {c.name: next(iter(c.type_tags)) for c in problem.objects}
-        self.operators = tuple(sorted((a.name for a in domain.actions),
+        self.type_parent = {str(k): (None if v is None else str(v)) for k, v in domain.types.items()}
+        self.objects = tuple(sorted(str(c.name) for c in problem.objects))
+        self.object_type = {str(c.name): str(next(iter(c.type_tags))) for c in problem.objects}
+        self.operators = tuple(sorted((str(a.name) for a in domain.actions),
                                       key=lambda n: domain_text.find(f":action {n}")))
-        self._actions = {a.name: a for a in domain.actions}
+        self._actions = {str(a.name): a for a in domain.actions}
         self.atoms: tuple[Literal, ...] = tuple(
-            (p.name, args) for p in sorted(domain.predicates, key=lambda p: domain_text.find(f"({p.name} "))
-            for args in itertools.product(*[self.objects_of(next(iter(t.type_tags)) if t.type_tags else "object")
+            (str(p.name), args) for p in sorted(domain.predicates, key=lambda p: domain_text.find(f"({p.name} "))
+            for args in itertools.product(*[self.objects_of(str(next(iter(t.type_tags))) if t.type_tags else "object")
                                             for t in p.terms]))
         self.atom_index = {a: i for i, a in enumerate(self.atoms)}
         self.ground = [g for k, name in enumerate(self.operators) for g in self._ground_action(k, name)]
-        self.init = self.mask({(p.name, tuple(t.name for t in p.terms)) for p in problem.init})
+        self.init = self.mask({(str(p.name), tuple(str(t.name) for t in p.terms)) for p in problem.init})
         self.goal = self._dnf(problem.goal, {})
         if not self.goal:
             raise _error(*self._texts["problem"], "the goal can never hold:", "goal", "check its literals")
@@ -92,6 +92,10 @@ class SymbolicTask:
         self.add = torch.stack([self.mask(g.add) for g in self.ground]) if self.ground else torch.zeros(0, P, dtype=torch.bool)
         self.delete = torch.stack([self.mask(g.delete) for g in self.ground]) if self.ground else torch.zeros(0, P, dtype=torch.bool)
         self.variant_op = torch.tensor([g.op for g in self.ground], dtype=torch.long)
+        self.arity = max((len(self._actions[n].parameters) for n in self.operators), default=0)
+        self.variant_args = torch.full((len(self.ground), self.arity), -1, dtype=torch.long)
+        for v, g in enumerate(self.ground):
+            self.variant_args[v, :len(g.args)] = torch.tensor([self.objects.index(o) for o in g.args])
 
     # ---- loading -----------------------------------------------------------------------------
     @classmethod
@@ -170,8 +174,8 @@ class SymbolicTask:
 
     def _ground_action(self, k: int, name: str):
         a = self._actions[name]
-        names = [v.name for v in a.parameters]
-        domains = [self.objects_of(next(iter(v.type_tags)) if v.type_tags else "object") for v in a.parameters]
+        names = [str(v.name) for v in a.parameters]
+        domains = [self.objects_of(str(next(iter(v.type_tags))) if v.type_tags else "object") for v in a.parameters]
         for args in itertools.product(*domains):
             env = dict(zip(names, args))
             add, delete = self._effects(a, env)
@@ -179,14 +183,14 @@ class SymbolicTask:
                 yield GroundOperator(k, name, args, pre, add, delete)
 
     def _term(self, t, env) -> str:
-        return env.get(t.name, t.name)
+        return str(env.get(str(t.name), t.name))
 
     def _dnf(self, f, env) -> list[Conj]:
         """Disjunctive normal form of a ground formula: a list of consistent conjunctions."""
         if f is None:
             return [(frozenset(), frozenset())]
         if isinstance(f, Predicate):
-            return [(frozenset({(f.name, tuple(self._term(t, env) for t in f.terms))}), frozenset())]
+            return [(frozenset({(str(f.name), tuple(self._term(t, env) for t in f.terms))}), frozenset())]
         if isinstance(f, EqualTo):
             return [(frozenset(), frozenset())] if self._term(f.left, env) == self._term(f.right, env) else []
         if isinstance(f, And):
@@ -198,8 +202,8 @@ class SymbolicTask:
         if isinstance(f, Or):
             return [c for o in f.operands for c in self._dnf(o, env)]
         if isinstance(f, (ForallCondition, ExistsCondition)):
-            names = [v.name for v in f.variables]
-            doms = [self.objects_of(next(iter(v.type_tags)) if v.type_tags else "object") for v in f.variables]
+            names = [str(v.name) for v in f.variables]
+            doms = [self.objects_of(str(next(iter(v.type_tags))) if v.type_tags else "object") for v in f.variables]
             parts = [self._dnf(f.condition, {**env, **dict(zip(names, vals))}) for vals in itertools.product(*doms)]
             if isinstance(f, ExistsCondition):
                 return [c for p in parts for c in p]
@@ -210,7 +214,7 @@ class SymbolicTask:
         if isinstance(f, Not):
             g = f.argument
             if isinstance(g, Predicate):
-                return [(frozenset(), frozenset({(g.name, tuple(self._term(t, env) for t in g.terms))}))]
+                return [(frozenset(), frozenset({(str(g.name), tuple(self._term(t, env) for t in g.terms))}))]
             if isinstance(g, EqualTo):
                 return [] if self._dnf(g, env) else [(frozenset(), frozenset())]
             if isinstance(g, Not):
@@ -235,7 +239,7 @@ class SymbolicTask:
             if not isinstance(atom, Predicate):
                 raise _error(*self._texts["domain"], f"action {a.name!r} has an unsupported effect",
                              type(atom).__name__, "effects are (possibly negated) predicates")
-            (delete if neg else add).add((atom.name, tuple(self._term(t, env) for t in atom.terms)))
+            (delete if neg else add).add((str(atom.name), tuple(self._term(t, env) for t in atom.terms)))
         return frozenset(add), frozenset(delete - add)
 
     # ---- tensors -----------------------------------------------------------------------------

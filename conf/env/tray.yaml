@@ -1,0 +1,5 @@
+# The tray world (envs.maniskill_env.ManiSkillEnv).
+backend: cpu            # cpu | gpu (ManiSkill's GPU backend, needs CUDA)
+num_envs: 1
+yaw_range_deg: 15.0     # cube spawn yaw range (+-); see docs/architecture.md, "Slots and insertion"
+render: false

@@ -1,0 +1,4 @@
+# One operator throughout (single-operator evaluation).
+name: fixed
+operator: reach
+period: null

@@ -1,0 +1,3 @@
+# SAC-U: every operator equally likely.
+name: uniform
+period: null

@@ -1,0 +1,37 @@
+"""Builds the operator-conditioned tray env from Hydra config groups (task, env, scheduler, operators)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from envs.grounding import CubeGrounding
+from envs.maniskill_env import ManiSkillEnv
+from envs.rewards import CubeRewards
+from rlops.schedulers import make_scheduler
+from rlops.symbolic import SymbolicTask
+from rlops.transforms import operator_env
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def conf_path(path: str) -> Path:
+    """Paths in configs are relative to ``conf/`` unless absolute."""
+    p = Path(path)
+    return p if p.is_absolute() else CONF_DIR / p
+
+
+def load_task(task_cfg) -> SymbolicTask:
+    return SymbolicTask.load(conf_path(task_cfg.domain), conf_path(task_cfg.problem))
+
+
+def make_env(task_cfg, env_cfg, scheduler_cfg, operators_cfg, seed: int = 0):
+    """ManiSkill tray env + predicates + per-operator rewards + scheduler; returns (env, task)."""
+    task = load_task(task_cfg)
+    base = ManiSkillEnv(task=task_cfg.name, num_envs=env_cfg.num_envs, backend=env_cfg.backend,
+                        num_cubes=task_cfg.num_cubes, episode_steps=task_cfg.episode_steps,
+                        yaw_range_deg=env_cfg.yaw_range_deg, render=env_cfg.render, seed=seed)
+    options = {k: v for k, v in dict(scheduler_cfg).items() if k != "name"}
+    scheduler = make_scheduler(scheduler_cfg.name, task, operators_cfg.hold_steps,
+                               timeout=operators_cfg.timeout, seed=seed, **options)
+    env = operator_env(base, task, CubeGrounding(task, base.num_cubes), CubeRewards(task, base.num_cubes),
+                       dict(operators_cfg.hold_steps), scheduler)
+    return env, task

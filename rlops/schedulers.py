@@ -1,0 +1,173 @@
+"""High-level schedulers: which operator runs, bound to which objects, at every step.
+
+A scheduler is a ``TensorDictModuleBase`` that reads ``predicates`` (bool ``[B, P]``) and
+``is_init`` (bool ``[B, 1]``, an episode's first step) and writes ``operator`` (long ``[B, 1]``, index into
+``task.operators``) and ``binding`` (long ``[B, A]``, indices into ``task.objects`` of the
+operator's arguments, -1 padded). Its memory lives in the tensordict under ``sched_*`` keys
+(``state_spec()``), so it carries between steps like any recurrent TorchRL state and partial resets
+need nothing special. ``rlops.transforms.Schedule`` runs it inside the env.
+
+All schedulers choose again at an episode's first step, once the running operator's effect has
+held for its hold time, after ``timeout`` steps, and every ``period`` steps if set; subclasses add
+their own reasons (the planner: a disturbance) and their own choice.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.data import Composite, Unbounded
+
+from rlops.planner import NO_PLAN, Planner
+from rlops.symbolic import SymbolicTask
+
+STATE_KEYS = ("sched_variant", "sched_steps", "sched_held", "sched_plan_len")
+BINDING_KEY = "sched_binding"
+
+
+class Scheduler(TensorDictModuleBase):
+    def __init__(self, task: SymbolicTask, hold_steps: dict[str, int], timeout: int = 45,
+                 period: int | None = None, seed: int = 0):
+        super().__init__()
+        missing = [o for o in task.operators if o not in hold_steps]
+        if missing:
+            raise ValueError(f"hold_steps has no entry for operator(s) {missing}")
+        self.task, self.timeout, self.period = task, int(timeout), period
+        self.hold = torch.tensor([int(hold_steps[o]) for o in task.operators])
+        self.generator = torch.Generator().manual_seed(seed)
+        self.in_keys = ["predicates", "is_init", *STATE_KEYS, BINDING_KEY]
+        self.out_keys = ["operator", "binding", *STATE_KEYS, BINDING_KEY]
+
+    def state_spec(self, batch_size) -> Composite:
+        """Specs of the memory keys, for ``TensorDictPrimer`` (zeros at reset)."""
+        spec = lambda n: Unbounded((*batch_size, n), dtype=torch.long)
+        return Composite({**{k: spec(1) for k in STATE_KEYS}, BINDING_KEY: spec(self.task.arity)},
+                         shape=batch_size)
+
+    # ---- the step ----------------------------------------------------------------------------
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        preds = td.get("predicates")
+        B, dev = preds.shape[0], preds.device
+        zeros = lambda: torch.zeros(B, 1, dtype=torch.long, device=dev)
+        variant = td.get("sched_variant", None)
+        init = td.get("is_init", torch.ones(B, 1, dtype=torch.bool, device=dev)).reshape(B)
+        if variant is None:
+            variant, steps, held, plan_len = zeros(), zeros(), zeros(), zeros()
+            binding = torch.full((B, self.task.arity), -1, dtype=torch.long, device=dev)
+            init = torch.ones(B, dtype=torch.bool, device=dev)
+        else:
+            steps, held, plan_len = (td.get(k) for k in STATE_KEYS[1:])
+            binding = td.get(BINDING_KEY).clone()
+        variant, steps, held, plan_len = (x.reshape(B).clone() for x in (variant, steps, held, plan_len))
+        valid = variant >= 0
+        achieved = valid & self.task.achieved(preds, variant.clamp(min=0).cpu()).to(dev)
+        held = torch.where(achieved, held + 1, torch.zeros_like(held))
+        steps = steps + 1
+        op = self.task.variant_op.to(dev)[variant.clamp(min=0)]
+        choose = init | (held >= self.hold.to(dev)[op]) | (steps >= self.timeout) | ~valid
+        if self.period:
+            choose |= steps >= self.period
+        choose |= self._choose_again(preds, variant, plan_len)
+        idx = choose.nonzero().flatten()
+        if len(idx):
+            new_variant, new_len = self._choose(preds[idx], td[idx])
+            variant[idx], plan_len[idx] = new_variant, new_len
+            steps[idx], held[idx] = 0, 0
+            binding[idx] = self._binding(preds[idx], new_variant)
+        op = self.task.variant_op.to(dev)[variant.clamp(min=0)]
+        td.set("operator", op.unsqueeze(-1))
+        td.set("binding", binding)
+        for k, v in zip(STATE_KEYS, (variant, steps, held, plan_len)):
+            td.set(k, v.unsqueeze(-1))
+        td.set(BINDING_KEY, binding)
+        return td
+
+    def _binding(self, preds: torch.Tensor, variant: torch.Tensor) -> torch.Tensor:
+        """Binding of newly chosen variants: their arguments' object indices."""
+        return self.task.variant_args.to(variant.device)[variant]
+
+    def _choose_again(self, preds, variant, plan_len) -> torch.Tensor:
+        return torch.zeros_like(variant, dtype=torch.bool)
+
+    def _choose(self, preds, td) -> tuple[torch.Tensor, torch.Tensor]:
+        """New ground variant and its plan length (or -1) for each of these envs."""
+        raise NotImplementedError
+
+
+def _applicable_or_any(task: SymbolicTask, preds, ops: torch.Tensor, generator) -> torch.Tensor:
+    """For each env, a random ground variant of ``ops[i]``, preferring applicable ones."""
+    of_op = task.variant_op[None] == ops[:, None].cpu()                    # [B, V]
+    app = task.applicable(preds.cpu()) & of_op
+    pool = torch.where(app.any(-1, keepdim=True), app, of_op).float()
+    return torch.multinomial(pool, 1, generator=generator).flatten().to(preds.device)
+
+
+class PlannerScheduler(Scheduler):
+    """The paper's scheduler: run the first step of a shortest plan to the problem's goal.
+
+    Chooses again, besides the common reasons, after a disturbance: when the plan from the current
+    state is longer than it was when the operator was chosen (a dropped cube, say). Where no plan
+    exists (a transient physical state) it runs ``fallback`` on the current objects, as the
+    authors' code does with ``open``. A binding position the operator lacks (reach has no target)
+    is filled from the plan's next step on the same objects, so policies know where the block goes.
+    """
+
+    def __init__(self, task: SymbolicTask, hold_steps, fallback: str = "open", **kw):
+        super().__init__(task, hold_steps, **kw)
+        self.planner = Planner(task)
+        self.fallback = task.operator_index(fallback)
+        self._fallback_variant = int((task.variant_op == self.fallback).nonzero()[0])
+
+    def _choose_again(self, preds, variant, plan_len):
+        _, now = self.planner.first_steps(preds)
+        return (now > plan_len) & (plan_len >= 0) & (now != NO_PLAN)
+
+    def _choose(self, preds, td):
+        variant, length = self.planner.first_steps(preds)
+        return torch.where(length > 0, variant, torch.full_like(variant, self._fallback_variant)), length
+
+    def _binding(self, preds, variant):
+        args = self.task.variant_args[variant.cpu()].clone()
+        for i in (args < 0).any(-1).nonzero().flatten().tolist():
+            known = args[i] >= 0
+            for v in self.planner.plan(self._applied(preds[i].cpu(), int(variant[i]))) or []:
+                later = self.task.variant_args[v]
+                if (later[known] == args[i][known]).all() and (later[~known] >= 0).all():
+                    args[i] = later
+                    break
+        return args.to(variant.device)
+
+    def _applied(self, state: torch.Tensor, v: int) -> torch.Tensor:
+        return (state & ~self.task.delete[v]) | self.task.add[v]
+
+
+class UniformScheduler(Scheduler):
+    """SAC-U: every operator equally likely, bound at random (applicable bindings first)."""
+
+    def _choose(self, preds, td):
+        K = len(self.task.operators)
+        ops = torch.randint(K, (preds.shape[0],), generator=self.generator)
+        return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
+
+
+class FixedScheduler(Scheduler):
+    """One operator throughout (single-operator training and evaluation), bound to an
+    applicable binding where one exists."""
+
+    def __init__(self, task: SymbolicTask, hold_steps, operator: str, **kw):
+        super().__init__(task, hold_steps, **kw)
+        self.operator = task.operator_index(operator)
+
+    def _choose(self, preds, td):
+        ops = torch.full((preds.shape[0],), self.operator, dtype=torch.long)
+        return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
+
+
+SCHEDULERS = {"planner": PlannerScheduler, "uniform": UniformScheduler, "fixed": FixedScheduler}
+
+
+def make_scheduler(name: str, task: SymbolicTask, hold_steps, timeout: int = 45, seed: int = 0, **options):
+    """Scheduler by config name (``scheduler=planner|uniform|fixed``)."""
+    if name not in SCHEDULERS:
+        raise ValueError(f"unknown scheduler {name!r}; choose one of: {', '.join(SCHEDULERS)}")
+    return SCHEDULERS[name](task, dict(hold_steps), timeout=timeout, seed=seed, **options)

@@ -1,0 +1,178 @@
+"""TorchRL transforms that make any env operator-conditioned.
+
+- ``GroundPredicates(grounding_fn, num_atoms)`` writes ``predicates`` (bool ``[B, P]``) after every
+  step and reset, from whatever the env outputs (``grounding_fn(tensordict) -> [B, P]``).
+- ``OperatorRewards(reward_fn, hold_steps)`` replaces ``reward`` by one reward per operator
+  ``[B, K]`` and writes ``operator_success`` (bool ``[B, K]``): an operator's success test has held
+  for its hold time. ``reward_fn(tensordict, next_tensordict) -> (reward [B, K], success [B, K])``
+  sees the step's input (action, binding) and output. The hold counters travel in the tensordict
+  (``operator_held``), so partial resets and replays need no hidden state.
+- ``Schedule(scheduler)`` runs a scheduler (``rlops.schedulers``) after every step and reset, so
+  ``operator`` and ``binding`` arrive with the observation, like a goal in goal-conditioned RL:
+  any policy, collector or random rollout sees them, and rewards are computed relative to the
+  binding the action was taken under.
+- ``operator_env(env, task, grounding_fn, reward_fn, hold_steps, scheduler)`` composes the three.
+"""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Categorical, Composite, Unbounded
+from torchrl.envs import Compose, EnvBase, TransformedEnv
+from torchrl.envs.transforms import Transform
+
+from rlops.symbolic import SymbolicTask
+
+
+def _reset_mask(tensordict: TensorDictBase | None, batch_size, device) -> torch.Tensor:
+    mask = None if tensordict is None else tensordict.get("_reset", None)
+    if mask is None:
+        return torch.ones(batch_size, dtype=torch.bool, device=device)
+    return mask.reshape(batch_size)
+
+
+class GroundPredicates(Transform):
+    """Symbolic state of every env: ``predicates`` bool ``[*B, num_atoms]``."""
+
+    def __init__(self, grounding_fn: Callable[[TensorDictBase], torch.Tensor], num_atoms: int,
+                 out_key: str = "predicates"):
+        super().__init__(in_keys=[], out_keys=[out_key])
+        self.grounding_fn, self.num_atoms, self.out_key = grounding_fn, int(num_atoms), out_key
+
+    def _ground(self, td: TensorDictBase) -> TensorDictBase:
+        preds = self.grounding_fn(td)
+        if preds.shape[-1] != self.num_atoms or preds.dtype != torch.bool:
+            raise ValueError(f"grounding_fn returned {tuple(preds.shape)} {preds.dtype}; "
+                             f"expected bool [..., {self.num_atoms}]")
+        td.set(self.out_key, preds)
+        return td
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._ground(next_tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._ground(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        B = observation_spec.shape
+        observation_spec[self.out_key] = Categorical(2, (*B, self.num_atoms), dtype=torch.bool,
+                                                     device=observation_spec.device)
+        return observation_spec
+
+
+class OperatorRewards(Transform):
+    """Every operator's reward ``[*B, K]`` and held success ``operator_success`` ``[*B, K]``."""
+
+    HELD_KEY = "operator_held"
+
+    def __init__(self, reward_fn: Callable, hold_steps: Sequence[int],
+                 success_key: str = "operator_success"):
+        super().__init__(in_keys=[], out_keys=["reward", success_key, self.HELD_KEY])
+        self.reward_fn = reward_fn
+        self.register_buffer("hold", torch.as_tensor(list(hold_steps), dtype=torch.long))
+        self.success_key = success_key
+
+    @property
+    def num_operators(self) -> int:
+        return len(self.hold)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        reward, success = self.reward_fn(tensordict, next_tensordict)
+        K = self.num_operators
+        if reward.shape[-1] != K or success.shape[-1] != K:
+            raise ValueError(f"reward_fn returned {tuple(reward.shape)} and {tuple(success.shape)}; "
+                             f"expected [..., {K}] each (one per operator)")
+        held = tensordict.get(self.HELD_KEY)
+        held = torch.where(success, held + 1, torch.zeros_like(held))
+        next_tensordict.set("reward", reward.to(torch.float32))
+        next_tensordict.set(self.HELD_KEY, held)
+        next_tensordict.set(self.success_key, held >= self.hold.to(held.device))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        B, dev = tensordict_reset.batch_size, tensordict_reset.device
+        fresh = torch.zeros((*B, self.num_operators), dtype=torch.long, device=dev)
+        old = None if tensordict is None else tensordict.get(self.HELD_KEY, None)
+        if old is not None:
+            mask = _reset_mask(tensordict, B, dev).unsqueeze(-1)
+            fresh = torch.where(mask, fresh, old)
+        tensordict_reset.set(self.HELD_KEY, fresh)
+        tensordict_reset.set(self.success_key, fresh >= self.hold.to(fresh.device))
+        return tensordict_reset
+
+    def transform_reward_spec(self, reward_spec: Composite) -> Composite:
+        B = reward_spec.shape
+        reward_spec["reward"] = Unbounded((*B, self.num_operators), device=reward_spec.device)
+        return reward_spec
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        B, dev = observation_spec.shape, observation_spec.device
+        observation_spec[self.success_key] = Categorical(2, (*B, self.num_operators), dtype=torch.bool, device=dev)
+        observation_spec[self.HELD_KEY] = Unbounded((*B, self.num_operators), dtype=torch.long, device=dev)
+        return observation_spec
+
+
+class Schedule(Transform):
+    """Runs ``scheduler`` on each step's and reset's ``predicates``; its outputs (``operator``,
+    ``binding`` and its memory keys) become observations carried to the next step."""
+
+    def __init__(self, scheduler):
+        super().__init__(in_keys=["predicates"], out_keys=list(scheduler.out_keys))
+        self.scheduler = scheduler
+
+    def _run(self, predicates, memory: TensorDictBase | None, is_init: torch.Tensor) -> TensorDictBase:
+        td = memory.select(*self.scheduler.out_keys[2:]) if memory is not None else None
+        B = predicates.shape[:-1]
+        if td is None:
+            from tensordict import TensorDict
+            td = TensorDict({}, batch_size=B, device=predicates.device)
+        td.set("predicates", predicates)
+        td.set("is_init", is_init.reshape(*B, 1))
+        return self.scheduler(td)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        preds = next_tensordict.get("predicates")
+        out = self._run(preds, tensordict, torch.zeros(preds.shape[:-1], dtype=torch.bool, device=preds.device))
+        next_tensordict.update(out.select(*self.scheduler.out_keys))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        preds = tensordict_reset.get("predicates")
+        B, dev = preds.shape[:-1], preds.device
+        keys = self.scheduler.out_keys
+        have_memory = tensordict is not None and all(k in tensordict.keys() for k in keys)
+        mask = _reset_mask(tensordict, B, dev)
+        if not have_memory or mask.all():
+            out = self._run(preds, None, torch.ones(B, dtype=torch.bool, device=dev))
+            tensordict_reset.update(out.select(*keys))
+            return tensordict_reset
+        merged = tensordict.select(*keys).clone()
+        if mask.any():
+            fresh = self._run(preds[mask], None, torch.ones(int(mask.sum()), dtype=torch.bool, device=dev))
+            merged[mask] = fresh.select(*keys)
+        tensordict_reset.update(merged)
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        B, dev = observation_spec.shape, observation_spec.device
+        arity = self.scheduler.task.arity
+        observation_spec["operator"] = Unbounded((*B, 1), dtype=torch.long, device=dev)
+        observation_spec["binding"] = Unbounded((*B, arity), dtype=torch.long, device=dev)
+        for k, spec in self.scheduler.state_spec(B).items():
+            observation_spec[k] = spec.to(dev)
+        return observation_spec
+
+
+def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,
+                 hold_steps: dict[str, int], scheduler) -> TransformedEnv:
+    """Wrap ``env`` so it outputs ``predicates``, the scheduled ``operator`` and ``binding``, one
+    reward per operator of ``task`` and ``operator_success``."""
+    missing = [o for o in task.operators if o not in hold_steps]
+    if missing:
+        raise ValueError(f"hold_steps has no entry for operator(s) {missing} of the domain")
+    return TransformedEnv(env, Compose(
+        GroundPredicates(grounding_fn, len(task.atoms)),
+        OperatorRewards(reward_fn, [hold_steps[o] for o in task.operators]),
+        Schedule(scheduler)))
