@@ -13,7 +13,7 @@ import torch
 from tensordict import TensorDictBase
 
 from envs import constants as C
-from envs.tray import CUBE_HALF, SLOT_HALF, seated
+from envs.tray import CUBE_HALF, seated
 from rlops.symbolic import SymbolicTask
 
 
@@ -35,13 +35,6 @@ def in_slot(state) -> torch.Tensor:
     return torch.stack([torch.stack([seated(state, i, k) for k in range(S)], -1) for i in range(N)], 1)
 
 
-def in_slot_mouth(state) -> torch.Tensor:
-    """[B, N]: cube centre over a slot throat and its bottom below the tray top (seated or jammed)."""
-    d = (state["cube_pos"][:, :, None, :2] - state["slot_pos"][:, None, :, :2]).abs()
-    inside = (d < SLOT_HALF).all(-1).any(-1)
-    return inside & (height(state) < 0)
-
-
 def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     """All state variables, indexed [B, *args] with gripper, block and thing axes."""
     tcp, cube = state["tcp_pos"], state["cube_pos"]
@@ -58,7 +51,7 @@ def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     return {
         "openGripper": state["last_gripper_action"] > C.GRIPPER_OPEN_ACTION,          # [B, 1]
         "graspable": ((tcp_dist < C.GRASP_DISTANCE) & fingers_apart)[:, None],         # [B, 1, N]
-        "onTable": (state["contact_cube_tray"] | (h < C.ON_TABLE_HEIGHT)) & ~in_slot_mouth(state),
+        "onTable": (state["contact_cube_tray"] | (h < C.ON_TABLE_HEIGHT)) & ~slotted.any(-1),
         "lifted": h > C.LIFTED_HEIGHT,
         "moving": (speed > C.MOVING_SPEED) & (acc < C.MOVING_MAX_ACCEL),
         "above": (rel[..., :2].norm(dim=-1) < C.ABOVE_XY) & (rel[..., 2] > C.ABOVE_DZ),  # [B, N, T]

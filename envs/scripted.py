@@ -13,7 +13,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from envs import constants as C
 from envs.grounding import CubeBinding, thing_pos
-from envs.tray import CUBE_HALF, EE_STEP
+from envs.tray import CHAMFER, CUBE_HALF, EE_STEP, SLOT_DEPTH, WORKSPACE_LOW
 
 OPEN, CLOSE = 1.0, -1.0          # ManiSkill's gripper convention
 HOVER = 0.05                      # m above the grasp point while aligning over a cube
@@ -23,7 +23,9 @@ CARRY_CLEARANCE = 0.07            # carried cube's centre this far above where i
 PLACE_ALIGN = 0.003               # xy error under which a carried cube is lowered
 INSERT_ALIGN = 0.0015
 RELEASE_GAP = 0.004               # stack: release once the cube is this close above its rest
-SLIPPED = 0.003                   # the held cube rode up the fingers by this much: it is blocked
+STALLED = 0.01                    # m/s: a lowered cube this slow at the slot mouth is caught on it
+PRESS_DEPTH = 0.006               # closed fingertips aim this far below a caught cube's top
+THROAT_DEPTH = SLOT_DEPTH - CHAMFER  # a cube this close above its seat is inside the throat
 
 
 class ScriptedOperators(TensorDictModuleBase):
@@ -79,13 +81,18 @@ class ScriptedOperators(TensorDictModuleBase):
                 xyz[m] = self._toward(goal, tcp)[m]
                 grip[m] = CLOSE
             elif name in ("stack", "insert"):
-                place_xyz, place_grip = self._place(name, tcp, cube, rest, offset, fingers_opening)
+                held = s["contact_cube_finger"][rows, blk.clamp(min=0)].all(-1)
+                vz = s["cube_linvel"][rows, blk.clamp(min=0), 2]
+                place_xyz, place_grip = self._place(name, tcp, cube, rest, offset, fingers_opening, vz)
+                if name == "insert":
+                    place_xyz, place_grip = self._press(tcp, cube, rest, s["finger_open"], held,
+                                                        place_xyz, place_grip)
                 xyz[m], grip[m] = place_xyz[m], place_grip[m]
         xyz = torch.where((op < 0).unsqueeze(-1), torch.zeros_like(xyz), xyz)
         td.set("action", torch.cat([xyz, grip.unsqueeze(-1)], -1))
         return td
 
-    def _place(self, name, tcp, cube, rest, offset, released):
+    def _place(self, name, tcp, cube, rest, offset, released, vz):
         """Carry the cube over its rest point, lower it and let go (stack on a cube, insert in a slot)."""
         align = PLACE_ALIGN if name == "stack" else INSERT_ALIGN
         xy_err = (rest - cube)[:, :2].norm(dim=-1)
@@ -97,11 +104,31 @@ class ScriptedOperators(TensorDictModuleBase):
         if name == "stack":
             let_go = (xy_err < align + 0.001) & (cube[:, 2] - rest[:, 2] < RELEASE_GAP)
         else:
-            seated = cube[:, 2] - rest[:, 2] < 0.0005
-            blocked = (cube[:, 2] - tcp[:, 2] > SLIPPED) & (cube[:, 2] < rest[:, 2] + CUBE_HALF)
-            let_go = (xy_err < align + 0.001) & (seated | blocked)
+            in_throat = cube[:, 2] - rest[:, 2] < THROAT_DEPTH         # past the lead-in: it drops in
+            blocked = (cube[:, 2] < rest[:, 2] + SLOT_DEPTH + 0.002) & (vz.abs() < STALLED)
+            at_floor = tcp[:, 2] < WORKSPACE_LOW[2] + 0.001              # the arm can push no lower
+            let_go = (xy_err < align + 0.001) & (in_throat | blocked | at_floor)
         let_go = let_go | released
         up = torch.tensor([0.0, 0.0, 0.5], device=tcp.device).expand_as(xyz)
         xyz = torch.where(let_go.unsqueeze(-1), torch.where(released.unsqueeze(-1), up, torch.zeros_like(xyz)), xyz)
         grip = torch.where(let_go, OPEN, CLOSE)
         return xyz, grip
+
+    def _press(self, tcp, cube, rest, finger_open, held, xyz, grip):
+        """A released cube caught on the slot's lead-in (the throat leaves 1.4 degrees of yaw): rise
+        clear of it, close the fingers and press its top until it seats; once seated, open and rise."""
+        seated = cube[:, 2] - rest[:, 2] < 0.0005
+        fingers = finger_open.mean(-1)
+        caught = ~seated & ~held & (cube[:, 2] < rest[:, 2] + CUBE_HALF / 2)
+        up = torch.tensor([0.0, 0.0, 0.5], device=tcp.device).expand_as(xyz)
+        press_goal = cube.clone()
+        press_goal[:, 2] = cube[:, 2] + CUBE_HALF - PRESS_DEPTH
+        clear = tcp[:, 2] > cube[:, 2] + 2 * CUBE_HALF
+        closed = fingers < 0.15
+        caught_xyz = torch.where(closed.unsqueeze(-1), self._toward(press_goal, tcp),
+                                 torch.where(clear.unsqueeze(-1), torch.zeros_like(xyz), up))
+        caught_grip = torch.where(closed | clear, CLOSE, OPEN)
+        xyz = torch.where(caught.unsqueeze(-1), caught_xyz, xyz)
+        grip = torch.where(caught, caught_grip, grip)
+        done = seated & ~held
+        return torch.where(done.unsqueeze(-1), up, xyz), torch.where(done, OPEN, grip)

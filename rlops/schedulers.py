@@ -21,7 +21,7 @@ from torchrl.data import Composite, Unbounded
 from rlops.planner import NO_PLAN, Planner
 from rlops.symbolic import SymbolicTask
 
-STATE_KEYS = ("sched_variant", "sched_steps", "sched_held", "sched_plan_len")
+STATE_KEYS = ("sched_variant", "sched_steps", "sched_held", "sched_plan_len", "sched_disturbed")
 BINDING_KEY = "sched_binding"
 
 
@@ -52,13 +52,14 @@ class Scheduler(TensorDictModuleBase):
         variant = td.get("sched_variant", None)
         init = td.get("is_init", torch.ones(B, 1, dtype=torch.bool, device=dev)).reshape(B)
         if variant is None:
-            variant, steps, held, plan_len = zeros(), zeros(), zeros(), zeros()
+            variant, steps, held, plan_len, disturbed = zeros(), zeros(), zeros(), zeros(), zeros()
             binding = torch.full((B, self.task.arity), -1, dtype=torch.long, device=dev)
             init = torch.ones(B, dtype=torch.bool, device=dev)
         else:
-            steps, held, plan_len = (td.get(k) for k in STATE_KEYS[1:])
+            steps, held, plan_len, disturbed = (td.get(k) for k in STATE_KEYS[1:])
             binding = td.get(BINDING_KEY).clone()
-        variant, steps, held, plan_len = (x.reshape(B).clone() for x in (variant, steps, held, plan_len))
+        variant, steps, held, plan_len, disturbed = (
+            x.reshape(B).clone() for x in (variant, steps, held, plan_len, disturbed))
         valid = variant >= 0
         achieved = valid & self.task.achieved(preds, variant.clamp(min=0).cpu()).to(dev)
         held = torch.where(achieved, held + 1, torch.zeros_like(held))
@@ -67,17 +68,18 @@ class Scheduler(TensorDictModuleBase):
         choose = init | (held >= self.hold.to(dev)[op]) | (steps >= self.timeout) | ~valid
         if self.period:
             choose |= steps >= self.period
-        choose |= self._choose_again(preds, variant, plan_len)
+        disturbed = torch.where(self._disturbed(preds, plan_len), disturbed + 1, torch.zeros_like(disturbed))
+        choose |= disturbed >= self.disturbance_hold
         idx = choose.nonzero().flatten()
         if len(idx):
             new_variant, new_len = self._choose(preds[idx], td[idx])
             variant[idx], plan_len[idx] = new_variant, new_len
-            steps[idx], held[idx] = 0, 0
+            steps[idx], held[idx], disturbed[idx] = 0, 0, 0
             binding[idx] = self._binding(preds[idx], new_variant)
         op = self.task.variant_op.to(dev)[variant.clamp(min=0)]
         td.set("operator", op.unsqueeze(-1))
         td.set("binding", binding)
-        for k, v in zip(STATE_KEYS, (variant, steps, held, plan_len)):
+        for k, v in zip(STATE_KEYS, (variant, steps, held, plan_len, disturbed)):
             td.set(k, v.unsqueeze(-1))
         td.set(BINDING_KEY, binding)
         return td
@@ -86,8 +88,11 @@ class Scheduler(TensorDictModuleBase):
         """Binding of newly chosen variants: their arguments' object indices."""
         return self.task.variant_args.to(variant.device)[variant]
 
-    def _choose_again(self, preds, variant, plan_len) -> torch.Tensor:
-        return torch.zeros_like(variant, dtype=torch.bool)
+    disturbance_hold = 1
+
+    def _disturbed(self, preds, plan_len) -> torch.Tensor:
+        """Whether each env is disturbed now; ``disturbance_hold`` steps in a row force a new choice."""
+        return torch.zeros_like(plan_len, dtype=torch.bool)
 
     def _choose(self, preds, td) -> tuple[torch.Tensor, torch.Tensor]:
         """New ground variant and its plan length (or -1) for each of these envs."""
@@ -106,21 +111,26 @@ class PlannerScheduler(Scheduler):
     """The paper's scheduler: run the first step of a shortest plan to the problem's goal.
 
     Chooses again, besides the common reasons, after a disturbance: when the plan from the current
-    state is longer than it was when the operator was chosen (a dropped cube, say). Where no plan
+    state has been at least ``disturbance_steps`` longer than when the operator was chosen for
+    ``disturbance_hold`` steps in a row (a dropped cube undoes several steps for good; an operator
+    passing through states where its preconditions briefly fail, such as insert lowering a cube
+    below the lifted height or a released cube falling into its slot, does not). Where no plan
     exists (a transient physical state) it runs ``fallback`` on the current objects, as the
     authors' code does with ``open``. A binding position the operator lacks (reach has no target)
     is filled from the plan's next step on the same objects, so policies know where the block goes.
     """
 
-    def __init__(self, task: SymbolicTask, hold_steps, fallback: str = "open", **kw):
+    def __init__(self, task: SymbolicTask, hold_steps, fallback: str = "open", disturbance_steps: int = 2,
+                 disturbance_hold: int = 20, **kw):
         super().__init__(task, hold_steps, **kw)
+        self.disturbance_steps, self.disturbance_hold = int(disturbance_steps), int(disturbance_hold)
         self.planner = Planner(task)
         self.fallback = task.operator_index(fallback)
         self._fallback_variant = int((task.variant_op == self.fallback).nonzero()[0])
 
-    def _choose_again(self, preds, variant, plan_len):
+    def _disturbed(self, preds, plan_len):
         _, now = self.planner.first_steps(preds)
-        return (now > plan_len) & (plan_len >= 0) & (now != NO_PLAN)
+        return (now >= plan_len + self.disturbance_steps) & (plan_len >= 0) & (now != NO_PLAN)
 
     def _choose(self, preds, td):
         variant, length = self.planner.first_steps(preds)
