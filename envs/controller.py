@@ -50,9 +50,11 @@ class ClampedEEPosController(PDEEPosController):
         return self.device.type == "cuda"
 
     def set_workspace(self, low, high):
-        """Clamp box for the TCP target, in the world frame."""
-        self._lo = torch.as_tensor(low, dtype=torch.float32, device=self.device)
-        self._hi = torch.as_tensor(high, dtype=torch.float32, device=self.device)
+        """Box the TCP must stay in (world frame). The target is clamped ``overshoot_margin``
+        inside it: the PD-tracked arm overshoots a target it approaches at full speed by ~3 mm."""
+        m = self.config.overshoot_margin
+        self._lo = torch.as_tensor(low, dtype=torch.float32, device=self.device) + m
+        self._hi = torch.as_tensor(high, dtype=torch.float32, device=self.device) - m
 
     def tcp_pos_world(self) -> torch.Tensor:
         if self.use_gpu:
@@ -115,6 +117,8 @@ class ClampedEEPosController(PDEEPosController):
 class ClampedEEPosControllerConfig(PDEEPosControllerConfig):
     max_lead: float = 0.02
     """How far (m, per axis) the target may run ahead of the TCP."""
+    overshoot_margin: float = 0.003
+    """How far (m) inside the workspace box the target is clamped."""
     controller_cls = ClampedEEPosController
 
 

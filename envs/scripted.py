@@ -106,7 +106,7 @@ class ScriptedOperators(TensorDictModuleBase):
         else:
             in_throat = cube[:, 2] - rest[:, 2] < THROAT_DEPTH         # past the lead-in: it drops in
             blocked = (cube[:, 2] < rest[:, 2] + SLOT_DEPTH + 0.002) & (vz.abs() < STALLED)
-            at_floor = tcp[:, 2] < WORKSPACE_LOW[2] + 0.001              # the arm can push no lower
+            at_floor = tcp[:, 2] < WORKSPACE_LOW[2] + 0.004              # the arm can push no lower
             let_go = (xy_err < align + 0.001) & (in_throat | blocked | at_floor)
         let_go = let_go | released
         up = torch.tensor([0.0, 0.0, 0.5], device=tcp.device).expand_as(xyz)

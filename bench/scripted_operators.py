@@ -1,0 +1,102 @@
+"""Scripted operators as the oracle of world, grounding, success tests and scheduler.
+
+    python bench/scripted_operators.py [--episodes 100] [--tasks stack insert tower3 insert2]
+
+(1) Chained: the planner scheduler chains the scripted operators; task success over
+``--episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
+episodes run chained until the planner first chooses that operator (so its preconditions hold),
+then the scheduler is frozen to it; a trial succeeds when its success test holds for its hold time
+within the 45-step time-out. Prints a table; the last line is the worst ratio to its target.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from envs.demo import run_episode
+from envs.factory import CONF_DIR, make_env
+from envs.scripted import ScriptedOperators
+from rlops.schedulers import FixedScheduler
+
+TARGETS = {"stack": 0.95, "insert": 0.90, "tower3": 0.80, "insert2": 0.80}
+ALONE_TARGET = 0.95
+
+
+def build(task_name: str, seed: int):
+    cfg = lambda p: OmegaConf.load(CONF_DIR / p)
+    env, task = make_env(cfg(f"task/{task_name}.yaml"), cfg("env/tray.yaml"), cfg("scheduler/planner.yaml"),
+                         cfg("operators/paper.yaml"), seed=seed)
+    return env, task, ScriptedOperators(task, env.base_env.num_cubes), cfg("operators/paper.yaml")
+
+
+def alone_trial(env, task, policy, op: int, ops_cfg) -> bool | None:
+    """Run chained until the planner picks ``op``, then only ``op``; None if it was never picked."""
+    schedule = env.transform[-1]
+    planner = schedule.scheduler
+    td = env.reset()
+    try:
+        for _ in range(env.base_env.episode_steps):
+            if int(td["operator"][0]) == op:
+                schedule.scheduler = FixedScheduler(task, dict(ops_cfg.hold_steps), task.operators[op],
+                                                    timeout=10**9)
+                for _ in range(ops_cfg.timeout):
+                    td = env.step(policy(td))
+                    if td["next", "operator_success"][0, op]:
+                        return True
+                    if td["next", "done"][0]:
+                        return False
+                    td = env.step_mdp(td)
+                return False
+            td = env.step(policy(td))
+            if td["next", "done"][0]:
+                return None
+            td = env.step_mdp(td)
+        return None
+    finally:
+        schedule.scheduler = planner
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--tasks", nargs="+", default=list(TARGETS))
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    rows, worst = [], float("inf")
+    t0 = time.time()
+    for name in args.tasks:
+        env, task, policy, ops_cfg = build(name, args.seed)
+        wins = sum(run_episode(env, policy, task)[0]
+                   for _ in tqdm(range(args.episodes), desc=f"{name} chained", leave=False))
+        rate = wins / args.episodes
+        rows.append((f"{name.upper()} chained", rate, TARGETS[name]))
+        worst = min(worst, rate / TARGETS[name])
+        env.close()
+    alone_task = "insert2" if "insert2" in args.tasks else args.tasks[0]
+    for op_task in dict.fromkeys(["stack", alone_task]):
+        if op_task not in args.tasks:
+            continue
+        env, task, policy, ops_cfg = build(op_task, args.seed + 1)
+        for k, op in enumerate(task.operators):
+            results = [alone_trial(env, task, policy, k, ops_cfg)
+                       for _ in tqdm(range(args.episodes), desc=f"{op} alone ({op_task})", leave=False)]
+            results = [r for r in results if r is not None]
+            if not results or any(r[0].startswith(f"{op} alone") for r in rows):
+                continue
+            rate = sum(results) / len(results)
+            rows.append((f"{op} alone ({op_task}, {len(results)} trials)", rate, ALONE_TARGET))
+            worst = min(worst, rate / ALONE_TARGET)
+        env.close()
+    print(f"{'what':<40} {'success':>8} {'target':>7}")
+    for what, rate, target in rows:
+        print(f"{what:<40} {rate:>8.3f} {target:>7.2f}")
+    print(f"wall_s={time.time() - t0:.0f}")
+    print(f"worst_ratio_to_target={worst:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,182 @@
+"""The tray world on the real ManiSkill simulator, through the TorchRL adapter."""
+import math
+
+import numpy as np
+import pytest
+import sapien
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from conftest import place_cube
+from envs.maniskill_env import ManiSkillEnv
+from envs.tray import (CUBE_HALF, SLOT_CENTRES, SLOT_DEPTH, TRAY_HALF, WORKSPACE_HIGH, WORKSPACE_LOW,
+                       goal_success, seated)
+
+TOL = 0.001  # m: numerical slack on the workspace box
+
+
+@pytest.fixture(scope="module")
+def env2():
+    env = ManiSkillEnv("stack", num_envs=2, seed=0)
+    yield env
+    env.close()
+
+
+def zero_action(env, grip=1.0):
+    a = torch.zeros(*env.batch_size, 4)
+    a[:, 3] = grip
+    return a
+
+
+def step(env, td, action):
+    td["action"] = action
+    return env.step(td)["next"]
+
+
+def test_specs(env2):
+    check_env_specs(env2)
+    td = env2.reset()
+    assert td["observation"].shape == (2, 37)
+    assert td["state", "cube_pos"].shape == (2, 2, 3)
+    assert td["state", "contact_cube_cube"].dtype == torch.bool
+
+
+def test_partial_reset_leaves_other_envs_alone(env2):
+    td = env2.reset()
+    for _ in range(5):
+        td = step(env2, td, torch.rand(2, 4) * 2 - 1)
+    before = td["state", "tcp_pos"].clone()
+    cubes_before = td["state", "cube_pos"].clone()
+    out = env2.reset(td.set("_reset", torch.tensor([[False], [True]])))
+    assert torch.equal(out["state", "tcp_pos"][0], before[0])
+    assert torch.equal(out["state", "cube_pos"][0], cubes_before[0])
+    assert not torch.equal(out["state", "cube_pos"][1], cubes_before[1])
+    assert env2._steps.tolist() == [5, 0]
+
+
+def test_seeding_reproduces_initial_states():
+    states = []
+    for seed in (7, 7, 8):
+        env = ManiSkillEnv("stack", num_envs=1)
+        env.set_seed(seed)
+        states.append(env.reset()["state"].clone())
+        env.close()
+    assert torch.allclose(states[0]["cube_pos"], states[1]["cube_pos"])
+    assert torch.allclose(states[0]["tcp_pos"], states[1]["tcp_pos"])
+    assert not torch.allclose(states[0]["cube_pos"], states[2]["cube_pos"])
+
+
+def test_start_state_matches_the_paper():
+    env = ManiSkillEnv("tower3", num_envs=1, seed=3)
+    for _ in range(5):
+        s = env.reset()["state"]
+        assert 0.05 - TOL <= float(s["tcp_pos"][0, 2]) <= 0.145 + TOL
+        assert (s["finger_open"] > 0.95).all()
+        xy = s["cube_pos"][0, :, :2]
+        gaps = (xy[:, None] - xy[None]).norm(dim=-1) + torch.eye(3)
+        assert gaps.min() > 0.08
+        slots = torch.tensor(SLOT_CENTRES, dtype=torch.float32)
+        assert (xy[:, None] - slots[None]).norm(dim=-1).min() > 0.05
+    env.close()
+
+
+def test_workspace_clamp_under_random_actions(env2):
+    lo, hi = torch.tensor(WORKSPACE_LOW), torch.tensor(WORKSPACE_HIGH)
+    td = env2.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(500):
+        td = step(env2, td, torch.rand(2, 4, generator=gen) * 2 - 1)
+        tcp = td["state", "tcp_pos"]
+        assert (tcp >= lo - TOL).all() and (tcp <= hi + TOL).all(), tcp
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_workspace_faces_are_reached(axis):
+    """From the box centre (over an empty tray floor) full speed along one axis ends at the face."""
+    env = ManiSkillEnv("insert", num_envs=1, seed=1)
+    lo, hi = WORKSPACE_LOW[axis], WORKSPACE_HIGH[axis]
+    centre = torch.tensor([[0.0, 0.0, 0.15]])
+    for direction, face in ((-1.0, lo), (1.0, hi)):
+        td = env.reset()
+        place_cube(env, 0, [0.0, 0.12, CUBE_HALF])           # out of the way of the fingers
+        for _ in range(40):
+            a = zero_action(env)
+            a[:, :3] = ((centre - td["state", "tcp_pos"]) / 0.01).clamp(-1, 1)
+            td = step(env, td, a)
+        a = zero_action(env)
+        a[:, axis] = direction
+        for _ in range(40):
+            td = step(env, td, a)
+        assert abs(float(td["state", "tcp_pos"][0, axis]) - face) < 0.006, (axis, direction)
+    env.close()
+
+
+def test_cubes_stay_in_the_tray_under_random_actions():
+    env = ManiSkillEnv("tower3", num_envs=1, seed=2)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(400):
+        td = step(env, td, torch.rand(1, 4, generator=gen) * 2 - 1)
+    pos = td["state", "cube_pos"][0]
+    assert (pos[:, :2].abs() < TRAY_HALF + 0.02).all(), pos
+    assert (pos[:, 2] > -SLOT_DEPTH).all(), pos
+    env.close()
+
+
+@pytest.mark.parametrize("slot", [0, 1])
+def test_cube_dropped_over_a_slot_settles_in_it(slot):
+    env = ManiSkillEnv("insert2", num_envs=1, seed=0)
+    td = env.reset()
+    x, y = SLOT_CENTRES[slot]
+    place_cube(env, 0, [x, y, CUBE_HALF + 0.01], yaw=math.radians(0.5))
+    for _ in range(30):
+        td = step(env, td, zero_action(env))
+    assert bool(seated(td["state"], 0, slot)), td["state", "cube_pos"]
+    env.close()
+
+
+def test_cube_resting_on_the_lead_in_is_not_seated():
+    """A cube hanging on the chamfer is below the tray top but must not count as inserted."""
+    env = ManiSkillEnv("insert", num_envs=1, seed=0)
+    td = env.reset()
+    x, y = SLOT_CENTRES[0]
+    place_cube(env, 0, [x + 0.016, y, CUBE_HALF])          # one edge over the mouth: it tips in
+    for _ in range(30):
+        td = step(env, td, zero_action(env))
+    s = td["state"]
+    assert float(s["cube_pos"][0, 0, 2]) - CUBE_HALF < 0.0          # below the tray top ...
+    assert not bool(seated(s, 0, 0))                                  # ... yet not seated
+    env.close()
+
+
+def test_lean_controller_solves_the_same_ik_as_the_stock_one():
+    """Same target pose, same joint targets: the lean path only skips torch pose algebra."""
+    from mani_skill.utils.structs import Pose
+    env = ManiSkillEnv("stack", num_envs=1, seed=0)
+    env.reset()
+    arm = env._sims[0].arm
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        target = torch.tensor([[0.0, 0.0, 0.1]]) + (torch.rand(1, 3, generator=gen) - 0.5) * 0.1
+        arm._target = target.clone()
+        arm.set_action(torch.zeros(1, 3))
+        lean = arm._target_qpos.clone()
+        base = arm.root_link.pose
+        stock = arm.kinematics.compute_ik(
+            pose=base.inv() * Pose.create_from_pq(arm._target, torch.tensor([[0.0, 1.0, 0.0, 0.0]])),
+            q0=arm.articulation.get_qpos())
+        assert torch.allclose(lean, stock, atol=1e-5)
+    env.close()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(task="pyramid"), "unknown task 'pyramid'"),
+    (dict(task="stack", num_cubes=0), "num_cubes=0 is out of range"),
+    (dict(task="stack", num_cubes=4), "num_cubes=4 is out of range"),
+    (dict(task="tower3", num_cubes=2), "needs at least 3 cubes"),
+    (dict(task="stack", episode_steps=-5), "episode_steps must be positive"),
+    (dict(task="stack", backend="tpu"), "backend must be 'cpu' or 'gpu'"),
+])
+def test_bad_config_values_are_refused_clearly(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ManiSkillEnv(**kwargs)
