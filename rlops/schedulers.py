@@ -115,18 +115,18 @@ class PlannerScheduler(Scheduler):
     ``disturbance_hold`` steps in a row (a dropped cube undoes several steps for good; an operator
     passing through states where its preconditions briefly fail, such as insert lowering a cube
     below the lifted height or a released cube falling into its slot, does not). Where no plan
-    exists (a transient physical state) it runs ``fallback`` on the current objects, as the
-    authors' code does with ``open``. A binding position the operator lacks (reach has no target)
+    exists (a transient physical state) or the goal holds it runs ``fallback`` (any operator if
+    unset; the cube world uses ``open``, as the authors' code does). A binding position the operator lacks (reach has no target)
     is filled from the plan's next step on the same objects, so policies know where the block goes.
     """
 
-    def __init__(self, task: SymbolicTask, hold_steps, fallback: str = "open", disturbance_steps: int = 2,
+    def __init__(self, task: SymbolicTask, hold_steps, fallback: str | None = None, disturbance_steps: int = 2,
                  disturbance_hold: int = 20, **kw):
         super().__init__(task, hold_steps, **kw)
         self.disturbance_steps, self.disturbance_hold = int(disturbance_steps), int(disturbance_hold)
         self.planner = Planner(task)
-        self.fallback = task.operator_index(fallback)
-        self._fallback_variant = int((task.variant_op == self.fallback).nonzero()[0])
+        ops = [task.operator_index(fallback)] if fallback else list(range(len(task.operators)))
+        self._fallback_ops = torch.tensor(ops)
 
     def _disturbed(self, preds, plan_len):
         _, now = self.planner.first_steps(preds)
@@ -134,7 +134,11 @@ class PlannerScheduler(Scheduler):
 
     def _choose(self, preds, td):
         variant, length = self.planner.first_steps(preds)
-        return torch.where(length > 0, variant, torch.full_like(variant, self._fallback_variant)), length
+        stuck = (length <= 0).nonzero().flatten()
+        if len(stuck):   # goal reached or no plan: the fallback operator (or any operator) on these objects
+            ops = self._fallback_ops[torch.randint(len(self._fallback_ops), (len(stuck),), generator=self.generator)]
+            variant[stuck] = _applicable_or_any(self.task, preds[stuck], ops.to(preds.device), self.generator)
+        return variant, length
 
     def _binding(self, preds, variant):
         args = self.task.variant_args[variant.cpu()].clone()

@@ -1,0 +1,1 @@
+"""A tiny non-ManiSkill world that shows rlops' transforms on any TorchRL env."""

@@ -1,0 +1,5 @@
+(define (problem two-lamps)
+  (:domain lamps)
+  (:objects lamp0 lamp1 - lamp)
+  (:init)
+  (:goal (and (lit lamp0) (lit lamp1))))

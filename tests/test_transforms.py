@@ -1,0 +1,49 @@
+"""rlops' transforms on a small non-ManiSkill TorchRL env with its own PDDL domain."""
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from rlops.examples.lamp_world import lamp_policy, operator_lamp_world
+
+
+def test_specs_of_the_operator_env():
+    env, task = operator_lamp_world(num_envs=3)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["predicates"].shape == (3, 4) and td["predicates"].dtype == torch.bool
+    assert td["operator"].shape == (3, 1) and td["binding"].shape == (3, task.arity)
+    nxt = env.rand_step(td)["next"]
+    assert nxt["reward"].shape == (3, 2)
+    assert nxt["operator_success"].shape == (3, 2)
+
+
+def test_planner_chains_operators_to_the_goal():
+    env, task = operator_lamp_world(num_envs=2)
+    rollout = env.rollout(40, lamp_policy, break_when_any_done=False)
+    ops = rollout["operator"][0, :, 0].tolist()
+    names = [task.operators[o] for i, o in enumerate(ops) if i == 0 or o != ops[i - 1]]
+    assert names[:4] == ["approach", "switch", "approach", "switch"]
+    assert rollout["next", "terminated"].any(1).all()
+    # the first run of approach: its reward (closeness to the bound lamp) rises until it succeeds
+    first_run = ops.index(1)
+    r = rollout["next", "reward"][0, :first_run, 0]
+    assert (r[1:] >= r[:-1]).all() and rollout["next", "operator_success"][0, first_run - 1, 0]
+
+
+def test_partial_reset_keeps_the_other_envs_memory():
+    env, _ = operator_lamp_world(num_envs=2)
+    td = env.reset()
+    for _ in range(3):
+        td = env.step_mdp(env.step(lamp_policy(td)))
+    before = td.select("sched_steps", "operator_held", "binding").clone()
+    td["_reset"] = torch.tensor([[True], [False]])
+    out = env.reset(td)
+    assert out["sched_steps"][0, 0] == 0                       # env 0: fresh scheduler memory
+    assert torch.equal(out["sched_steps"][1], before["sched_steps"][1])
+    assert torch.equal(out["operator_held"][1], before["operator_held"][1])
+    assert (out["operator_held"][0] == 0).all()
+
+
+def test_uniform_scheduler_covers_all_operators():
+    env, task = operator_lamp_world(num_envs=4, scheduler="uniform")
+    rollout = env.rollout(60, lamp_policy, break_when_any_done=False)
+    assert set(rollout["operator"].unique().tolist()) == {0, 1}
