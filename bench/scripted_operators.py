@@ -6,7 +6,7 @@
 ``--episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
 episodes run chained until the planner first chooses that operator (so its preconditions hold),
 then the scheduler is frozen to it; a trial succeeds when its success test holds for its hold time
-within the 45-step time-out. Prints a table; the last line is the worst ratio to its target.
+within the operator's time-out (45 steps; insert 90). Prints a table; the last line is the worst ratio to its target.
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def alone_trial(env, task, policy, op: int, ops_cfg) -> bool | None:
             if int(td["operator"][0]) == op:
                 schedule.scheduler = FixedScheduler(task, dict(ops_cfg.hold_steps), task.operators[op],
                                                     timeout=10**9)
-                for _ in range(ops_cfg.timeout):
+                for _ in range(int(planner.timeout[op])):
                     td = env.step(policy(td))
                     if td["next", "operator_success"][0, op]:
                         return True

@@ -12,6 +12,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from envs import constants as C
+from envs.controller import ClampedEEPosControllerConfig
 from envs.grounding import CubeBinding, thing_pos
 from envs.tray import CHAMFER, CUBE_HALF, EE_STEP, SLOT_DEPTH, WORKSPACE_LOW
 
@@ -22,10 +23,13 @@ LIFT_TCP = 0.12                   # TCP height a lift aims for
 CARRY_CLEARANCE = 0.07            # carried cube's centre this far above where it will rest
 PLACE_ALIGN = 0.003               # xy error under which a carried cube is lowered
 INSERT_ALIGN = 0.0015
+COARSE_ALIGN = 0.005              # xy error under which a carried cube descends to the staging height
+STAGING_HEIGHT = 0.025            # carried cube's centre this far above its rest point while aligning
 RELEASE_GAP = 0.004               # stack: release once the cube is this close above its rest
-STALLED = 0.01                    # m/s: a lowered cube this slow at the slot mouth is caught on it
+STALLED = 0.01                    # m/s: a lowered cube this slow at the slot mouth is stopped there,
+SLIPPED = 0.003                   # as is one pushed this far up the fingers
 PRESS_DEPTH = 0.006               # closed fingertips aim this far below a caught cube's top
-THROAT_DEPTH = SLOT_DEPTH - CHAMFER  # a cube this close above its seat is inside the throat
+FINGERTIP_CLEARANCE = 0.008       # TCP this far above a cube's top: the fingers close above it
 
 
 class ScriptedOperators(TensorDictModuleBase):
@@ -34,6 +38,7 @@ class ScriptedOperators(TensorDictModuleBase):
         self.in_keys, self.out_keys = ["state", "operator", "binding"], ["action"]
         self.operators, self.gain = tuple(task.operators), gain
         self.binding = CubeBinding(task, num_cubes)
+        self.tcp_floor = WORKSPACE_LOW[2] + ClampedEEPosControllerConfig.overshoot_margin
 
     def _toward(self, goal, tcp, gain=None):
         return ((goal - tcp) / EE_STEP * (gain or self.gain)).clamp(-1, 1)
@@ -96,18 +101,23 @@ class ScriptedOperators(TensorDictModuleBase):
         """Carry the cube over its rest point, lower it and let go (stack on a cube, insert in a slot)."""
         align = PLACE_ALIGN if name == "stack" else INSERT_ALIGN
         xy_err = (rest - cube)[:, :2].norm(dim=-1)
-        high = rest[:, 2] + CUBE_HALF + 0.01                    # just above the base or the slot mouth
+        staging = rest[:, 2] + STAGING_HEIGHT                   # just above the base or the slot mouth
         cube_goal = rest.clone()
-        cube_goal[:, 2] = torch.where(xy_err > align, torch.maximum(cube[:, 2], high), rest[:, 2] - 0.002)
-        gain = torch.where(xy_err > align, 1.0, 0.5).unsqueeze(-1)
+        cube_goal[:, 2] = torch.where(xy_err > COARSE_ALIGN, torch.maximum(cube[:, 2], staging),
+                                      torch.where(xy_err > align, staging, rest[:, 2] - 0.002))
+        near = cube[:, 2] < rest[:, 2] + STAGING_HEIGHT + 0.005
+        gain = torch.where(near, 0.5, 0.8).unsqueeze(-1)
         xyz = self._toward(cube_goal + offset, tcp, gain=gain)
         if name == "stack":
             let_go = (xy_err < align + 0.001) & (cube[:, 2] - rest[:, 2] < RELEASE_GAP)
         else:
-            in_throat = cube[:, 2] - rest[:, 2] < THROAT_DEPTH         # past the lead-in: it drops in
-            blocked = (cube[:, 2] < rest[:, 2] + SLOT_DEPTH + 0.002) & (vz.abs() < STALLED)
-            at_floor = tcp[:, 2] < WORKSPACE_LOW[2] + 0.004              # the arm can push no lower
-            let_go = (xy_err < align + 0.001) & (in_throat | blocked | at_floor)
+            # push it down while held; let go once in the throat, where the lead-in stops it (the
+            # free cube turns and slides down by itself), or where the arm can push no lower
+            in_throat = cube[:, 2] - rest[:, 2] < SLOT_DEPTH - CHAMFER
+            slipped = cube[:, 2] - tcp[:, 2] > SLIPPED                   # pushed up the fingers
+            stopped = (cube[:, 2] - rest[:, 2] < SLOT_DEPTH + 0.002) & ((vz.abs() < STALLED) | slipped)
+            at_floor = tcp[:, 2] < self.tcp_floor + 0.001
+            let_go = (xy_err < align + 0.001) & (in_throat | stopped | at_floor)
         let_go = let_go | released
         up = torch.tensor([0.0, 0.0, 0.5], device=tcp.device).expand_as(xyz)
         xyz = torch.where(let_go.unsqueeze(-1), torch.where(released.unsqueeze(-1), up, torch.zeros_like(xyz)), xyz)
@@ -120,10 +130,10 @@ class ScriptedOperators(TensorDictModuleBase):
         seated = cube[:, 2] - rest[:, 2] < 0.0005
         fingers = finger_open.mean(-1)
         caught = ~seated & ~held & (cube[:, 2] < rest[:, 2] + CUBE_HALF / 2)
-        up = torch.tensor([0.0, 0.0, 0.5], device=tcp.device).expand_as(xyz)
+        up = torch.tensor([0.0, 0.0, 1.0], device=tcp.device).expand_as(xyz)
         press_goal = cube.clone()
         press_goal[:, 2] = cube[:, 2] + CUBE_HALF - PRESS_DEPTH
-        clear = tcp[:, 2] > cube[:, 2] + 2 * CUBE_HALF
+        clear = tcp[:, 2] > cube[:, 2] + CUBE_HALF + FINGERTIP_CLEARANCE
         closed = fingers < 0.15
         caught_xyz = torch.where(closed.unsqueeze(-1), self._toward(press_goal, tcp),
                                  torch.where(clear.unsqueeze(-1), torch.zeros_like(xyz), up))

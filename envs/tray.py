@@ -43,11 +43,12 @@ SLOT_HALF = 0.0205                    # 4.1 cm throat
 SLOT_DEPTH = 0.01
 CHAMFER = 0.004                       # 4 mm x 45 deg lead-in: mouth 4.9 cm
 SLOT_FRICTION = 0.1                   # smooth slot lining (bevels and throat walls)
+FINGER_FRICTION = 0.2                 # stock Panda: 2.0; lower lets a grasp square the cube to the fingers
 SLOT_CENTRES = ((-0.075, 0.0), (0.075, 0.0))
 ROBOT_BASE = (-0.45, 0.0, 0.0)
 
 # TCP workspace box (world frame): the tray floor's footprint, from just above the floor to 30 cm.
-WORKSPACE_LOW = (-TRAY_HALF, -TRAY_HALF, 0.012)
+WORKSPACE_LOW = (-TRAY_HALF, -TRAY_HALF, 0.009)
 WORKSPACE_HIGH = (TRAY_HALF, TRAY_HALF, 0.30)
 EE_STEP = 0.01                         # m of target motion per step at |a| = 1
 EE_START_HEIGHT = (0.05, 0.145)
@@ -67,6 +68,11 @@ class PandaTray(Panda):
     """Panda with the workspace-clamped EE controller ``pd_ee_clamped_pos``."""
 
     uid = "panda_tray"
+    urdf_config = dict(
+        _materials=dict(gripper=dict(static_friction=FINGER_FRICTION, dynamic_friction=FINGER_FRICTION,
+                                     restitution=0.0)),
+        link={f"panda_{side}finger": dict(material="gripper", patch_radius=0.1, min_patch_radius=0.1)
+              for side in ("left", "right")})
 
     @property
     def _controller_configs(self):

@@ -26,17 +26,29 @@ BINDING_KEY = "sched_binding"
 
 
 class Scheduler(TensorDictModuleBase):
-    def __init__(self, task: SymbolicTask, hold_steps: dict[str, int], timeout: int = 45,
+    def __init__(self, task: SymbolicTask, hold_steps: dict[str, int], timeout: int | dict[str, int] = 45,
                  period: int | None = None, seed: int = 0):
         super().__init__()
         missing = [o for o in task.operators if o not in hold_steps]
         if missing:
             raise ValueError(f"hold_steps has no entry for operator(s) {missing}")
-        self.task, self.timeout, self.period = task, int(timeout), period
+        self.task, self.period = task, period
+        self.timeout = self._per_operator(timeout, "timeout")
         self.hold = torch.tensor([int(hold_steps[o]) for o in task.operators])
         self.generator = torch.Generator().manual_seed(seed)
         self.in_keys = ["predicates", "is_init", *STATE_KEYS, BINDING_KEY]
         self.out_keys = ["operator", "binding", *STATE_KEYS, BINDING_KEY]
+
+    def _per_operator(self, value, what: str) -> torch.Tensor:
+        """An int for all operators, or a mapping with a ``default`` and per-operator entries."""
+        if isinstance(value, int):
+            return torch.full((len(self.task.operators),), value)
+        value = dict(value)
+        unknown = set(value) - set(self.task.operators) - {"default"}
+        if unknown or ("default" not in value and set(value) != set(self.task.operators)):
+            raise ValueError(f"{what} {value} must name operators of the domain "
+                             f"({', '.join(self.task.operators)}) and give a 'default'")
+        return torch.tensor([int(value.get(o, value.get("default"))) for o in self.task.operators])
 
     def state_spec(self, batch_size) -> Composite:
         """Specs of the memory keys, for ``TensorDictPrimer`` (zeros at reset)."""
@@ -65,7 +77,7 @@ class Scheduler(TensorDictModuleBase):
         held = torch.where(achieved, held + 1, torch.zeros_like(held))
         steps = steps + 1
         op = self.task.variant_op.to(dev)[variant.clamp(min=0)]
-        choose = init | (held >= self.hold.to(dev)[op]) | (steps >= self.timeout) | ~valid
+        choose = init | (held >= self.hold.to(dev)[op]) | (steps >= self.timeout.to(dev)[op]) | ~valid
         if self.period:
             choose |= steps >= self.period
         disturbed = torch.where(self._disturbed(preds, plan_len), disturbed + 1, torch.zeros_like(disturbed))
@@ -184,4 +196,5 @@ def make_scheduler(name: str, task: SymbolicTask, hold_steps, timeout: int = 45,
     """Scheduler by config name (``scheduler=planner|uniform|fixed``)."""
     if name not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {name!r}; choose one of: {', '.join(SCHEDULERS)}")
+    timeout = timeout if isinstance(timeout, int) else dict(timeout)
     return SCHEDULERS[name](task, dict(hold_steps), timeout=timeout, seed=seed, **options)

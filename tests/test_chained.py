@@ -1,0 +1,68 @@
+"""Scripted operators chained by the planner on the real simulator: the oracle that world,
+grounding, success tests and scheduler agree (full figures: bench/scripted_operators.py)."""
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from envs.demo import run_episode
+from envs.scripted import ScriptedOperators
+from rlops.stats import OperatorStats
+
+
+@pytest.mark.parametrize("task_name, episodes, need", [
+    ("stack", 6, 5), ("insert", 6, 5), ("tower3", 3, 2), ("insert2", 3, 2)])
+def test_chained_scripted_operators_reach_the_goal(make_operator_env, task_name, episodes, need):
+    env, task = make_operator_env(task_name, seed=11)
+    policy = ScriptedOperators(task, env.base_env.num_cubes)
+    stats = OperatorStats(task.operators)
+    wins = sum(run_episode(env, policy, task, stats)[0] for _ in range(episodes))
+    assert wins >= need, f"{task_name}: {wins}/{episodes}"
+    summary = stats.summary()
+    assert summary["reach"]["runs"] >= episodes and summary["reach"]["success_rate"] > 0.8
+
+
+def test_planner_recovers_when_the_cube_is_dropped_mid_carry(make_operator_env):
+    env, task = make_operator_env("stack", seed=5)
+    policy = ScriptedOperators(task, env.base_env.num_cubes)
+    td = env.reset()
+    ops, dropped, drop_steps = [], False, 0
+    for _ in range(env.base_env.episode_steps):
+        td = policy(td)
+        name = task.operators[int(td["operator"])]
+        ops.append(name)
+        height = float(td["state", "cube_pos"][0, 0, 2])
+        if not dropped and name in ("move", "stack") and height > 0.06:
+            drop_steps = 6                                     # the gripper opens mid-carry
+            dropped = True
+        if drop_steps:
+            td["action"][:, 3] = 1.0
+            drop_steps -= 1
+        td = env.step(td)
+        if td["next", "done"][0]:
+            break
+        td = env.step_mdp(td)
+    assert dropped
+    after = ops[next(i for i, o in enumerate(ops) if o in ("move", "stack")):]
+    assert "reach" in after, "the planner did not go back to reach the dropped cube"
+    assert bool(td["next", "terminated"][0]), "the task was not finished after the drop"
+
+
+def run_demo(*overrides):
+    return subprocess.run([sys.executable, "-m", "envs.demo", *overrides], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_demo_main_job_prints_the_success_rate(tmp_path):
+    out = run_demo("task=stack", "episodes=2", "seed=0", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.strip().splitlines()
+    assert lines[-1].startswith("success_rate=") and lines[-1].endswith("episodes=2")
+    assert any(line.startswith("episode 0:") and "reach(cube0" in line for line in lines)
+
+
+def test_demo_refuses_a_hydra_typo_clearly():
+    out = run_demo("task=stak", "episodes=1")
+    assert out.returncode != 0
+    assert "stak" in out.stderr and "Available options" in out.stderr

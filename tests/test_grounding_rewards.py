@@ -1,0 +1,102 @@
+"""State variables and operator rewards on cubes placed in known poses in the real simulator."""
+import pytest
+import torch
+
+from conftest import place_cube
+from envs.tray import CUBE_HALF, SLOT_CENTRES
+
+
+def settle(env, td, steps=15, grip=1.0):
+    for _ in range(steps):
+        td["action"] = torch.tensor([[0.0, 0.0, 0.0, grip]])
+        td = env.step_mdp(env.step(td))
+    return td
+
+
+def atoms(task, td):
+    return {name for name, v in zip(task.atom_names(), td["predicates"][0].tolist()) if v}
+
+
+def test_cubes_resting_apart(make_operator_env):
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    place_cube(env.base_env, 0, [0.08, 0.06, CUBE_HALF])
+    place_cube(env.base_env, 1, [-0.02, -0.07, CUBE_HALF])
+    held = atoms(task, settle(env, td))
+    assert held == {"openGripper(gripper)", "onTable(cube0)", "onTable(cube1)"}
+
+
+def test_cube_on_cube(make_operator_env):
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    place_cube(env.base_env, 1, [0.05, 0.05, CUBE_HALF])
+    place_cube(env.base_env, 0, [0.05, 0.05, 3 * CUBE_HALF + 0.001])
+    held = atoms(task, settle(env, td))
+    assert {"onTop(cube0,cube1)", "lifted(cube0)", "onTable(cube1)"} <= held
+    assert "onTable(cube0)" not in held and "onTop(cube1,cube0)" not in held
+
+
+def test_cube_in_slot(make_operator_env):
+    env, task = make_operator_env("insert2")
+    td = env.reset()
+    x, y = SLOT_CENTRES[1]
+    place_cube(env.base_env, 0, [x, y, CUBE_HALF + 0.003])
+    held = atoms(task, settle(env, td, steps=25))
+    assert "inSlot(cube0,slot1)" in held and "onTable(cube0)" not in held and "lifted(cube0)" not in held
+
+
+def test_graspable_needs_the_tcp_at_the_cube_and_open_fingers(make_operator_env):
+    env, task = make_operator_env("insert")
+    td = env.reset()
+    place_cube(env.base_env, 0, [0.0, 0.0, CUBE_HALF])
+    for _ in range(40):                                   # servo the TCP onto the cube centre
+        s = td["state"]
+        goal = s["cube_pos"][:, 0] + torch.tensor([0.0, 0.0, 0.05 if (s["cube_pos"][:, 0, :2] - s["tcp_pos"][:, :2]).norm() > 0.004 else 0.0])
+        td["action"] = torch.cat([((goal - s["tcp_pos"]) / 0.01).clamp(-1, 1), torch.ones(1, 1)], -1)
+        td = env.step_mdp(env.step(td))
+    assert "graspable(gripper,cube0)" in atoms(task, td)
+    td = settle(env, td, steps=8, grip=-1.0)               # closing on the cube keeps it graspable
+    assert {"graspable(gripper,cube0)", "onTable(cube0)"} <= atoms(task, td)
+    assert "openGripper(gripper)" not in atoms(task, td)
+
+
+def test_above_and_moving_from_their_thresholds(make_operator_env):
+    from envs.grounding import state_variables
+    env, task = make_operator_env("stack")
+    s = env.reset()["state"].clone()
+    s["cube_pos"][0, 0] = s["cube_pos"][0, 1] + torch.tensor([0.005, 0.0, 0.07])
+    s["cube_linvel"][0, 0] = torch.tensor([0.1, 0.0, 0.0])
+    v = state_variables(s)
+    assert v["above"][0, 0, 1] and not v["above"][0, 1, 0]
+    assert v["moving"][0, 0] and not v["moving"][0, 1]
+    s["cube_acc"][0, 0] = torch.tensor([10.0, 0.0, 0.0])       # a jolt is not a carry
+    assert not state_variables(s)["moving"][0, 0]
+
+
+def rewards(env, td, action, binding):
+    fn = env.transform[1].reward_fn                                   # the env's CubeRewards
+    td = td.clone()
+    td["action"], td["binding"] = action, binding
+    return fn(td, td)
+
+
+def test_rewards_have_one_column_per_operator_and_the_right_signs(make_operator_env):
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    bind = torch.tensor([[g, c0, c1]])
+    still, k = torch.tensor([[0.0, 0.0, 0.0, 1.0]]), task.operators.index
+    far, ok = rewards(env, td, still, bind)
+    assert far.shape == ok.shape == (1, 7)
+    s = td["state"]
+    td["state", "tcp_pos"] = s["cube_pos"][:, 0].clone()             # TCP at the cube: reach succeeds
+    near, ok = rewards(env, td, still, bind)
+    assert near[0, k("reach")] > far[0, k("reach")] and ok[0, k("reach")]
+    td["state", "cube_pos"][:, 0, 2] += 0.06                         # cube 6 cm up: lift succeeds
+    up, ok = rewards(env, td, torch.tensor([[0.0, 0.0, 0.0, -1.0]]), bind)
+    assert up[0, k("lift")] > near[0, k("lift")] and ok[0, k("lift")]
+    opening, _ = rewards(env, td, still, bind)
+    closing, _ = rewards(env, td, torch.tensor([[0.0, 0.0, 0.0, -1.0]]), bind)
+    assert opening[0, k("open")] > closing[0, k("open")] and closing[0, k("close")] > opening[0, k("close")]
+    unbound, ok = rewards(env, td, still, torch.tensor([[g, -1, -1]]))
+    assert not ok.any()
