@@ -13,7 +13,7 @@ import torch
 from tensordict import TensorDictBase
 
 from envs import constants as C
-from envs.tray import CUBE_HALF, seated
+from envs.tray import CUBE_HALF
 from rlops.symbolic import SymbolicTask
 
 
@@ -29,12 +29,6 @@ def thing_pos(state) -> torch.Tensor:
     return torch.cat([state["cube_pos"], slots], dim=1)
 
 
-def in_slot(state) -> torch.Tensor:
-    """[B, N, S]: cube seated in slot and released."""
-    N, S = state["cube_pos"].shape[1], state["slot_pos"].shape[1]
-    return torch.stack([torch.stack([seated(state, i, k) for k in range(S)], -1) for i in range(N)], 1)
-
-
 def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     """All state variables, indexed [B, *args] with gripper, block and thing axes."""
     tcp, cube = state["tcp_pos"], state["cube_pos"]
@@ -44,7 +38,7 @@ def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     speed = state["cube_linvel"].norm(dim=-1)
     acc = state["cube_acc"].norm(dim=-1)
     rel = cube[:, :, None] - thing_pos(state)[:, None]                          # [B, N, T, 3]
-    slotted = in_slot(state)
+    slotted = state["cube_seated"]                                             # [B, N, S]
     N = cube.shape[1]
     dz = cube[:, :, None, 2] - cube[:, None, :, 2]
     xy = (cube[:, :, None, :2] - cube[:, None, :, :2]).norm(dim=-1)

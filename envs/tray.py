@@ -291,6 +291,7 @@ class TrayCubesEnv(BaseEnv):
         self._prev_cube_linvel = s["cube_linvel"].clone()
         s["slot_pos"] = self.slot_pos.expand(self.num_envs, -1, -1)
         s["target_pos"] = self.arm.target_pos_world()
+        s["cube_seated"] = seated(s)
         return s
 
     def _read_cpu(self) -> dict[str, torch.Tensor]:
@@ -308,14 +309,20 @@ class TrayCubesEnv(BaseEnv):
         idx = self._contact_index
         force = np.zeros((n + 3, n + 3, 3), np.float32)
         dt = 1.0 / self.sim_freq
+        touching = np.zeros((n + 3, n + 3), bool)
+        min_impulse = (CONTACT_FORCE * dt) ** 2
         for c in self.scene.px.get_contacts():
             i, j = idx.get(c.bodies[0].entity), idx.get(c.bodies[1].entity)
             if i is None or j is None:
                 continue
-            f = sum(p.impulse for p in c.points) / dt
-            force[i, j] += f
-            force[j, i] -= f
-        touch = torch.from_numpy(np.linalg.norm(force, axis=-1) > CONTACT_FORCE)[None]
+            if max(i, j) > n:          # a finger: the wrist force needs the whole impulse
+                f = sum(p.impulse for p in c.points) / dt
+                force[i, j] += f
+                force[j, i] -= f
+                touching[i, j] = touching[j, i] = f @ f > CONTACT_FORCE ** 2
+            elif not touching[i, j]:  # cubes and tray: touching or not is enough
+                touching[i, j] = touching[j, i] = any(p.impulse @ p.impulse > min_impulse for p in c.points)
+        touch = torch.from_numpy(touching)[None]
         flat = torch.from_numpy(np.concatenate([
             tcp.entity_pose.p, tcp.linear_velocity, qpos[7:9] / 0.04,
             force[n + 1:n + 3].sum(axis=(0, 1)),            # what the fingers feel, summed
@@ -375,9 +382,10 @@ def goal_success(goal: str, s: dict[str, torch.Tensor]) -> torch.Tensor:
         return on_top(s, 0, 1)
     if goal == "tower3":
         return on_top(s, 0, 1) & on_top(s, 1, 2)
+    seat = s["cube_seated"]
     if goal == "insert":
-        return seated(s, 0, 0)
-    return (seated(s, 0, 0) & seated(s, 1, 1)) | (seated(s, 0, 1) & seated(s, 1, 0))
+        return seat[:, 0, 0]
+    return (seat[:, 0, 0] & seat[:, 1, 1]) | (seat[:, 0, 1] & seat[:, 1, 0])
 
 
 def on_top(s, i: int, j: int) -> torch.Tensor:
@@ -387,18 +395,20 @@ def on_top(s, i: int, j: int) -> torch.Tensor:
             & ~s["contact_cube_finger"][:, i].any(-1) & ~s["contact_cube_tray"][:, i])
 
 
-def seated(s, i: int, k: int) -> torch.Tensor:
-    """Cube i sits in slot k: centred within SLOT_XY, flat (tilt under SEAT_TILT_DEG), its lowest
-    corner within SEAT_BOTTOM of the slot floor, and released by the fingers."""
-    p, q = s["cube_pos"][:, i], s["cube_quat"][:, i]
-    slot = s["slot_pos"][:, k]
-    # cube z axis in the world: third column of the rotation matrix of q (wxyz)
+def seated(s) -> torch.Tensor:
+    """[B, N, S]: cube i sits in slot k: centred within SLOT_XY, flat (tilt under SEAT_TILT_DEG),
+    its lowest corner within SEAT_BOTTOM of the slot floor, and released by the fingers."""
+    p, q = s["cube_pos"], s["cube_quat"]
     w, x, y, z = q.unbind(-1)
-    up = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
-    tilt_ok = up[:, 2].abs() > math.cos(math.radians(C.SEAT_TILT_DEG))
-    lowest = p[:, 2] - CUBE_HALF * (up[:, 2].abs() + up[:, 0].abs() + up[:, 1].abs())
-    return ((p[:, :2] - slot[:, :2]).norm(dim=-1) < C.SLOT_XY) & tilt_ok \
-        & (lowest - slot[:, 2] < C.SEAT_BOTTOM) & ~s["contact_cube_finger"][:, i].any(-1)
+    # cube z axis in the world: third column of the rotation matrix of q (wxyz)
+    up = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1).abs()
+    flat = up[..., 2] > math.cos(math.radians(C.SEAT_TILT_DEG))
+    lowest = p[..., 2] - CUBE_HALF * up.sum(-1)                               # [B, N]
+    slots = s["slot_pos"]
+    centred = (p[:, :, None, :2] - slots[:, None, :, :2]).norm(dim=-1) < C.SLOT_XY
+    down = lowest[:, :, None] - slots[:, None, :, 2] < C.SEAT_BOTTOM
+    free = ~s["contact_cube_finger"].any(-1)
+    return centred & down & (flat & free)[:, :, None]
 
 
 for _goal, _n, _steps in (("stack", 2, 360), ("insert", 1, 360), ("tower3", 3, 630), ("insert2", 2, 630)):

@@ -9,8 +9,7 @@ from torchrl.envs.utils import check_env_specs
 
 from conftest import place_cube
 from envs.maniskill_env import ManiSkillEnv
-from envs.tray import (CUBE_HALF, SLOT_CENTRES, SLOT_DEPTH, TRAY_HALF, WORKSPACE_HIGH, WORKSPACE_LOW,
-                       goal_success, seated)
+from envs.tray import CUBE_HALF, SLOT_CENTRES, SLOT_DEPTH, TRAY_HALF, WORKSPACE_HIGH, WORKSPACE_LOW
 
 TOL = 0.001  # m: numerical slack on the workspace box
 
@@ -131,7 +130,7 @@ def test_cube_dropped_over_a_slot_settles_in_it(slot):
     place_cube(env, 0, [x, y, CUBE_HALF + 0.01], yaw=math.radians(0.5))
     for _ in range(30):
         td = step(env, td, zero_action(env))
-    assert bool(seated(td["state"], 0, slot)), td["state", "cube_pos"]
+    assert bool(td["state", "cube_seated"][0, 0, slot]), td["state", "cube_pos"]
     env.close()
 
 
@@ -145,7 +144,7 @@ def test_cube_resting_on_the_lead_in_is_not_seated():
         td = step(env, td, zero_action(env))
     s = td["state"]
     assert float(s["cube_pos"][0, 0, 2]) - CUBE_HALF < 0.0          # below the tray top ...
-    assert not bool(seated(s, 0, 0))                                  # ... yet not seated
+    assert not bool(s["cube_seated"][0, 0, 0])                        # ... yet not seated
     env.close()
 
 
