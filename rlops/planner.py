@@ -28,6 +28,10 @@ class Planner:
             raise PDDLError(f"{task._texts['problem'][0]}: the goal is unreachable from :init with the "
                             f"domain's operators ({', '.join(task.operators)})")
 
+    @property
+    def memo_size(self) -> int:
+        return len(self._memo)
+
     @staticmethod
     def keys(states: torch.Tensor) -> list[int]:
         """One int per row of ``[B, P]`` bool states: bit i is atom column i."""

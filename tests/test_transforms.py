@@ -47,3 +47,13 @@ def test_uniform_scheduler_covers_all_operators():
     env, task = operator_lamp_world(num_envs=4, scheduler="uniform")
     rollout = env.rollout(60, lamp_policy, break_when_any_done=False)
     assert set(rollout["operator"].unique().tolist()) == {0, 1}
+
+
+def test_quickstart_notebook_runs():
+    import nbformat
+    from nbclient import NotebookClient
+    from pathlib import Path
+    path = Path(__file__).parents[1] / "notebooks" / "transforms_quickstart.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3").execute()
+    assert any(o.get("output_type") == "display_data" for c in nb.cells for o in c.get("outputs", []))
