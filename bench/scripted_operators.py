@@ -20,7 +20,7 @@ from tqdm import tqdm
 from envs.demo import run_episode
 from envs.factory import CONF_DIR, make_env
 from envs.scripted import ScriptedOperators
-from rlops.schedulers import FixedScheduler
+from rlops.evaluation import single_operator_trial
 
 TARGETS = {"stack": 0.95, "insert": 0.90, "tower3": 0.80, "insert2": 0.80}
 ALONE_TARGET = 0.95
@@ -30,34 +30,7 @@ def build(task_name: str, seed: int):
     cfg = lambda p: OmegaConf.load(CONF_DIR / p)
     env, task = make_env(cfg(f"task/{task_name}.yaml"), cfg("env/tray.yaml"), cfg("scheduler/planner.yaml"),
                          cfg("operators/paper.yaml"), seed=seed)
-    return env, task, ScriptedOperators(task, env.base_env.num_cubes), cfg("operators/paper.yaml")
-
-
-def alone_trial(env, task, policy, op: int, ops_cfg) -> bool | None:
-    """Run chained until the planner picks ``op``, then only ``op``; None if it was never picked."""
-    schedule = env.transform[-1]
-    planner = schedule.scheduler
-    td = env.reset()
-    try:
-        for _ in range(env.base_env.episode_steps):
-            if int(td["operator"][0]) == op:
-                schedule.scheduler = FixedScheduler(task, dict(ops_cfg.hold_steps), task.operators[op],
-                                                    timeout=10**9)
-                for _ in range(int(planner.timeout[op])):
-                    td = env.step(policy(td))
-                    if td["next", "operator_success"][0, op]:
-                        return True
-                    if td["next", "done"][0]:
-                        return False
-                    td = env.step_mdp(td)
-                return False
-            td = env.step(policy(td))
-            if td["next", "done"][0]:
-                return None
-            td = env.step_mdp(td)
-        return None
-    finally:
-        schedule.scheduler = planner
+    return env, task, ScriptedOperators(task, env.base_env.num_cubes)
 
 
 def main():
@@ -69,7 +42,7 @@ def main():
     rows, worst = [], float("inf")
     t0 = time.time()
     for name in args.tasks:
-        env, task, policy, ops_cfg = build(name, args.seed)
+        env, task, policy = build(name, args.seed)
         wins = sum(run_episode(env, policy, task)[0]
                    for _ in tqdm(range(args.episodes), desc=f"{name} chained", leave=False))
         rate = wins / args.episodes
@@ -80,9 +53,9 @@ def main():
     for op_task in dict.fromkeys(["stack", alone_task]):
         if op_task not in args.tasks:
             continue
-        env, task, policy, ops_cfg = build(op_task, args.seed + 1)
+        env, task, policy = build(op_task, args.seed + 1)
         for k, op in enumerate(task.operators):
-            results = [alone_trial(env, task, policy, k, ops_cfg)
+            results = [single_operator_trial(env, policy, k)
                        for _ in tqdm(range(args.episodes), desc=f"{op} alone ({op_task})", leave=False)]
             results = [r for r in results if r is not None]
             if not results or any(r[0].startswith(f"{op} alone") for r in rows):

@@ -8,11 +8,12 @@ import torch
 
 from envs.demo import run_episode
 from envs.scripted import ScriptedOperators
+from rlops.evaluation import single_operator_trial
 from rlops.stats import OperatorStats
 
 
 @pytest.mark.parametrize("task_name, episodes, need", [
-    ("stack", 6, 5), ("insert", 6, 5), ("tower3", 3, 2), ("insert2", 3, 2)])
+    ("stack", 10, 9), ("insert", 10, 9), ("tower3", 5, 4), ("insert2", 5, 4)])
 def test_chained_scripted_operators_reach_the_goal(make_operator_env, task_name, episodes, need):
     env, task = make_operator_env(task_name, seed=11)
     policy = ScriptedOperators(task, env.base_env.num_cubes)
@@ -21,6 +22,22 @@ def test_chained_scripted_operators_reach_the_goal(make_operator_env, task_name,
     assert wins >= need, f"{task_name}: {wins}/{episodes}"
     summary = stats.summary()
     assert summary["reach"]["runs"] >= episodes and summary["reach"]["success_rate"] > 0.8
+
+
+@pytest.mark.parametrize("op_name", ["reach", "close", "lift", "stack"])
+def test_each_operator_alone_from_states_where_its_preconditions_hold(make_operator_env, op_name):
+    env, task = make_operator_env("stack", seed=21)
+    policy = ScriptedOperators(task, env.base_env.num_cubes)
+    trials = [single_operator_trial(env, policy, task.operators.index(op_name)) for _ in range(8)]
+    trials = [t for t in trials if t is not None]
+    assert len(trials) >= 6 and sum(trials) >= len(trials) - 1, (op_name, trials)
+
+
+def test_insert_alone_seats_the_cube(make_operator_env):
+    env, task = make_operator_env("insert", seed=22)
+    policy = ScriptedOperators(task, env.base_env.num_cubes)
+    trials = [single_operator_trial(env, policy, task.operators.index("insert")) for _ in range(8)]
+    assert sum(t is True for t in trials) >= 7, trials
 
 
 def test_planner_recovers_when_the_cube_is_dropped_mid_carry(make_operator_env):
