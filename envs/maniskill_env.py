@@ -110,7 +110,7 @@ class ManiSkillEnv(EnvBase):
         self._steps[mask] = 0
         self._held[mask] = 0
         self._last_gripper[mask] = 1.0
-        return self._output(self._success(), reward=None)
+        return self._output(reward=None)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").clamp(-1, 1)
@@ -119,10 +119,10 @@ class ManiSkillEnv(EnvBase):
         self._last_gripper = action[:, 3:4].clone()
         self._steps += 1
         success = self._success()
-        return self._output(success, reward=success.float().unsqueeze(-1))
-
-    def _output(self, success: torch.Tensor, reward) -> TensorDict:
         self._held = torch.where(success, self._held + 1, torch.zeros_like(self._held))
+        return self._output(reward=success.float().unsqueeze(-1))
+
+    def _output(self, reward) -> TensorDict:
         terminated = (self._held >= C.TASK_HOLD_STEPS).unsqueeze(-1)
         truncated = (self._steps >= self.episode_steps).unsqueeze(-1) & ~terminated
         out = TensorDict(observation=self._observation(), state=self._read_state(),
@@ -139,9 +139,6 @@ class ManiSkillEnv(EnvBase):
     def render(self) -> torch.Tensor:
         """RGB frame of the first env, uint8 [H, W, 3] (requires ``render=True``)."""
         return self._sims[0].render()[0].cpu()
-
-    def task_success(self) -> torch.Tensor:
-        return self._success()
 
     def close(self, *, raise_if_closed: bool = True):
         for sim in self._sims:

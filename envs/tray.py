@@ -30,7 +30,7 @@ from mani_skill.utils.structs import Pose
 from mani_skill.utils.structs.types import SimConfig
 
 from envs import constants as C
-from envs.controller import ClampedEEPosControllerConfig, LeanGripperControllerConfig
+from envs.controller import TOP_DOWN_QUAT, ClampedEEPosControllerConfig, LeanGripperControllerConfig
 
 # ---- geometry (metres) -------------------------------------------------------------------------
 CUBE_HALF = 0.02
@@ -224,7 +224,6 @@ class TrayCubesEnv(BaseEnv):
                                 rng.uniform(*EE_START_HEIGHT, size=(1,))], axis=1)
         self.agent.robot.set_qpos(torch.tensor(self._ik_start_qpos(start), dtype=torch.float32))
         self.agent.robot.set_qvel(torch.zeros(n, self.agent.robot.max_dof))
-        self._prev_state_idx = env_idx
 
     def _sample_cube_xy(self, rng) -> np.ndarray:
         slots = np.array(SLOT_CENTRES)
@@ -238,15 +237,14 @@ class TrayCubesEnv(BaseEnv):
 
     def _ik_start_qpos(self, tcp_world: np.ndarray) -> np.ndarray:
         """Joint positions that put the TCP at each row of ``tcp_world``, pointing down, gripper open."""
-        km = self.arm.kinematics
-        pm = getattr(km, "pmodel", None) or self._start_pmodel()
+        pm = self._start_pmodel()
         rest = self.agent.keyframes["rest"].qpos
         qmask = np.zeros(9, dtype=bool); qmask[:7] = True
         to_base = sapien.Pose(p=ROBOT_BASE).inv()
         out = []
         for p in tcp_world:
             q, ok, _ = pm.compute_inverse_kinematics(
-                self._tcp_link_idx, to_base * sapien.Pose(p, (0, 1, 0, 0)), initial_qpos=rest,
+                self._tcp_link_idx, to_base * sapien.Pose(p, TOP_DOWN_QUAT), initial_qpos=rest,
                 active_qmask=qmask, max_iterations=200)
             if not ok:
                 raise RuntimeError(f"no IK solution for the start TCP position {p}")
@@ -255,6 +253,7 @@ class TrayCubesEnv(BaseEnv):
         return np.stack(out)
 
     def _start_pmodel(self):
+        """Pinocchio model of the arm in the articulation's own link and joint order."""
         if not hasattr(self, "_pmodel"):
             self._pmodel = self.agent.robot._objs[0].create_pinocchio_model()
         return self._pmodel
