@@ -35,6 +35,9 @@ class ManiSkillEnv(EnvBase):
             raise ValueError(f"unknown task {task!r}; choose one of: {', '.join(TASK_IDS)}")
         if backend not in ("cpu", "gpu"):
             raise ValueError(f"backend must be 'cpu' or 'gpu', got {backend!r}")
+        if backend == "gpu" and not torch.cuda.is_available():
+            raise ValueError("backend='gpu' (env.backend=gpu) needs a CUDA GPU and this machine has none; "
+                             "use backend='cpu'")
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         spec = gym.spec(TASK_IDS[task])

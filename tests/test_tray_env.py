@@ -175,7 +175,15 @@ def test_lean_controller_solves_the_same_ik_as_the_stock_one():
     (dict(task="tower3", num_cubes=2), "needs at least 3 cubes"),
     (dict(task="stack", episode_steps=-5), "episode_steps must be positive"),
     (dict(task="stack", backend="tpu"), "backend must be 'cpu' or 'gpu'"),
+    (dict(task="stack", num_envs=0), "num_envs must be >= 1"),
 ])
 def test_bad_config_values_are_refused_clearly(kwargs, message):
+    """Each names the problem and the fix; nothing is built."""
     with pytest.raises(ValueError, match=message):
         ManiSkillEnv(**kwargs)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the CPU-only machine's message")
+def test_gpu_backend_without_cuda_says_so():
+    with pytest.raises(ValueError, match="needs a CUDA GPU"):
+        ManiSkillEnv("stack", backend="gpu")
