@@ -1,0 +1,136 @@
+"""The multi-operator SAC loss equals K separate TorchRL SACLoss instances on one batch."""
+import copy
+
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import NormalParamExtractor, ProbabilisticActor, TanhNormal
+from torchrl.objectives import SACLoss
+
+from trainers.loss import MultiOperatorSACLoss
+from trainers.networks import MultiHeadActor, MultiHeadCritic
+
+B, D, A, K, H, GAMMA = 16, 12, 4, 3, 32, 0.9
+
+
+class ActorHead(nn.Module):
+    """Operator k's policy as a standalone network: a copy of the shared trunk and of head k."""
+
+    def __init__(self, actor: MultiHeadActor, k: int):
+        super().__init__()
+        self.trunk = copy.deepcopy(actor.trunk)
+        self.w1 = nn.Parameter(actor.head1.weight[k].detach().clone())
+        self.b1 = nn.Parameter(actor.head1.bias[k].detach().clone())
+        self.w2 = nn.Parameter(actor.head2.weight[k].detach().clone())
+        self.b2 = nn.Parameter(actor.head2.bias[k].detach().clone())
+        self.extract = NormalParamExtractor()
+
+    def forward(self, obs):
+        h = torch.relu(self.trunk(obs) @ self.w1 + self.b1)
+        return self.extract(h @ self.w2 + self.b2)
+
+
+class CriticHead(nn.Module):
+    """Twin j of operator k's critic as a standalone network."""
+
+    def __init__(self, critic: MultiHeadCritic, j: int, k: int):
+        super().__init__()
+        grab = lambda t: nn.Parameter(t.detach().clone())
+        self.t1w, self.t1b = grab(critic.trunk1.weight[j]), grab(critic.trunk1.bias[j])
+        self.t2w, self.t2b = grab(critic.trunk2.weight[j]), grab(critic.trunk2.bias[j])
+        self.h1w, self.h1b = grab(critic.head1.weight[j, k]), grab(critic.head1.bias[j, k])
+        self.h2w, self.h2b = grab(critic.head2.weight[j, k]), grab(critic.head2.bias[j, k])
+
+    def forward(self, obs, action):
+        z = torch.relu(torch.relu(obs @ self.t1w + self.t1b) @ self.t2w + self.t2b)
+        return torch.relu(torch.cat([z, action], -1) @ self.h1w + self.h1b) @ self.h2w + self.h2b
+
+
+@pytest.fixture
+def fixed_noise(monkeypatch):
+    """Both implementations draw the same reparameterisation noise: a fixed pattern over
+    (batch row, action dim), so one [B, K, A] draw equals K draws of [B, A]."""
+    def rsample(self, sample_shape=torch.Size()):
+        shape = self._extended_shape(sample_shape)
+        b = torch.arange(shape[0]).reshape(-1, *[1] * (len(shape) - 1))
+        a = torch.arange(shape[-1])
+        return self.loc + self.scale * torch.sin(1.3 * b + 0.7 * a)
+    monkeypatch.setattr(torch.distributions.Normal, "rsample", rsample)
+
+
+def batch():
+    g = torch.Generator().manual_seed(0)
+    return TensorDict({
+        "operator_obs": torch.randn(B, D, generator=g),
+        "action": torch.rand(B, A, generator=g) * 2 - 1,
+        ("next", "operator_obs"): torch.randn(B, D, generator=g),
+        ("next", "reward"): torch.randn(B, K, generator=g),
+        ("next", "terminated"): torch.rand(B, 1, generator=g) < 0.2,
+    }, [B])
+
+
+def torchrl_losses(actor, critic):
+    losses = []
+    for k in range(K):
+        policy = ProbabilisticActor(
+            TensorDictModule(ActorHead(actor, k), in_keys=["operator_obs"], out_keys=["loc", "scale"]),
+            in_keys=["loc", "scale"], distribution_class=TanhNormal,
+            distribution_kwargs={"low": -1.0, "high": 1.0}, spec=Bounded(-1.0, 1.0, (A,)))
+        qnets = [TensorDictModule(CriticHead(critic, j, k), in_keys=["operator_obs", "action"],
+                                  out_keys=["state_action_value"]) for j in range(2)]
+        loss = SACLoss(policy, qnets, num_qvalue_nets=2, loss_function="l2", alpha_init=0.2,
+                       target_entropy=-float(A))
+        loss.make_value_estimator(gamma=GAMMA)
+        losses.append(loss)
+    return losses
+
+
+def test_equals_k_torchrl_sac_losses(fixed_noise):
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
+    ours = MultiOperatorSACLoss(actor, critic, gamma=GAMMA)
+    theirs = torchrl_losses(actor, critic)
+    data = batch()
+    out = ours(data.clone())
+    total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+    total.backward()
+    ref_total = 0
+    for k, loss in enumerate(theirs):
+        td = data.clone()
+        td["next", "reward"] = data["next", "reward"][:, k:k + 1]
+        td["next", "done"] = td["next", "terminated"]
+        ref = loss(td)
+        for name in ("actor", "qvalue", "alpha"):
+            assert torch.allclose(out[f"loss_{name}_per_operator"][k], ref[f"loss_{name}"], atol=1e-5), (name, k)
+        ref_total = ref_total + ref["loss_actor"] + ref["loss_qvalue"] + ref["loss_alpha"]
+    ref_total.backward()
+    assert torch.allclose(total, ref_total, atol=1e-5)
+    # gradients: head k equals operator k's copy; shared trunks get the sum over operators
+    for k, loss in enumerate(theirs):
+        p = dict(loss.actor_network_params.flatten_keys(".").items())
+        grad = lambda name: next(v.grad for key, v in p.items() if key.endswith(name))
+        assert torch.allclose(actor.head1.weight.grad[k], grad("w1"), atol=1e-5)
+        assert torch.allclose(actor.head2.bias.grad[k], grad("b2"), atol=1e-5)
+        q = dict(loss.qvalue_network_params.flatten_keys(".").items())
+        qgrad = lambda name: next(v.grad for key, v in q.items() if key.endswith(name))
+        assert torch.allclose(critic.head1.weight.grad[:, k], qgrad("h1w"), atol=1e-5)
+        assert torch.allclose(ours.log_alpha.grad[k], loss.log_alpha.grad, atol=1e-5)
+    trunk_sum = sum(dict(l.actor_network_params.flatten_keys(".").items())
+                    [next(key for key in l.actor_network_params.flatten_keys(".").keys() if "trunk.0.weight" in key)].grad
+                    for l in theirs)
+    assert torch.allclose(actor.trunk[0].weight.grad, trunk_sum, atol=1e-5)
+
+
+def test_soft_target_update_moves_by_tau():
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
+    loss = MultiOperatorSACLoss(actor, critic)
+    with torch.no_grad():
+        for p in critic.parameters():
+            p.add_(1.0)
+    before = [p.clone() for p in loss.target_critic.parameters()]
+    loss.update_target(0.005)
+    for b, t, p in zip(before, loss.target_critic.parameters(), critic.parameters()):
+        assert torch.allclose(t, b + 0.005 * (p - b), atol=1e-6)

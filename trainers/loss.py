@@ -1,0 +1,70 @@
+"""Multi-operator SAC (SAC-X's joint loss): K operators, one learned temperature each, every head
+trained on every transition with its own reward, in one batched pass.
+
+Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_function="l2"``):
+``loss_qvalue_k = mean_b sum_twin (Q_k(s, a) - y_k)^2`` with
+``y_k = r_k + gamma (1 - terminated) (min_twin Q'_k(s', a'_k) - alpha_k log pi_k(a'_k | s'))``,
+``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
+detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
+summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
+"""
+from __future__ import annotations
+
+import copy
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch.func import functional_call
+from torchrl.modules import TanhNormal
+from torchrl.objectives import LossModule
+
+from trainers.networks import MultiHeadActor, MultiHeadCritic
+
+
+class MultiOperatorSACLoss(LossModule):
+    def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
+                 alpha_init: float = 0.2, target_entropy: float | None = None,
+                 observation_key: str = "operator_obs"):
+        super().__init__()
+        self.actor, self.critic = actor, critic
+        self.target_critic = copy.deepcopy(critic).requires_grad_(False)
+        K, A = actor.num_operators, actor.action_dim
+        self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
+        self.target_entropy = -float(A) if target_entropy is None else float(target_entropy)
+        self.gamma, self.observation_key = float(gamma), observation_key
+
+    def _policy(self, obs: torch.Tensor) -> TanhNormal:
+        loc, scale = self.actor(obs)
+        return TanhNormal(loc, scale, low=-1.0, high=1.0)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs, next_obs = td[self.observation_key], td["next", self.observation_key]
+        K = self.actor.num_operators
+        alpha = self.log_alpha.detach().exp()                                          # [K]
+        reward = td["next", "reward"]                                                  # [B, K]
+        not_done = 1.0 - td["next", "terminated"].float()                              # [B, 1]
+        with torch.no_grad():
+            next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()
+            next_value = self.target_critic(next_obs, next_action).min(0).values - alpha * next_log_prob
+            target = reward + self.gamma * not_done * next_value                      # [B, K]
+        action = td["action"].unsqueeze(1).expand(-1, K, -1)
+        q = self.critic(obs, action)                                                   # [2, B, K]
+        loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
+
+        new_action, log_prob = self._policy(obs).rsample_and_log_prob()                # [B, K, A], [B, K]
+        detached = {k: v.detach() for k, v in self.critic.named_parameters()}
+        q_new = functional_call(self.critic, detached, (obs, new_action)).min(0).values
+        loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
+        loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
+        return TensorDict({
+            "loss_actor": loss_actor.sum(), "loss_qvalue": loss_qvalue.sum(), "loss_alpha": loss_alpha.sum(),
+            "loss_actor_per_operator": loss_actor.detach(), "loss_qvalue_per_operator": loss_qvalue.detach(),
+            "loss_alpha_per_operator": loss_alpha.detach(), "alpha": alpha,
+            "entropy": -log_prob.detach().mean(0), "q_mean": q.detach().mean((0, 1)),
+        }, batch_size=[])
+
+    @torch.no_grad()
+    def update_target(self, tau: float):
+        """Soft update of the target critic: theta' <- (1 - tau) theta' + tau theta."""
+        for p_t, p in zip(self.target_critic.parameters(), self.critic.parameters()):
+            p_t.lerp_(p, tau)

@@ -1,0 +1,75 @@
+"""Multi-operator networks: every operator's head in one batched pass, no Python loop over operators.
+
+``MultiHeadActor``: shared trunk obs -> h -> h, then K tanh-Gaussian heads h -> h -> (loc, scale),
+as batched matmuls; outputs ``[B, K, A]``. ``MultiHeadCritic``: twin critics, each a trunk obs -> h
+-> h and K heads (h + A) -> h -> 1; outputs ``[2, B, K]`` (twin first, as TorchRL's SACLoss stacks
+its Q networks). Widths and activation come from config.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torchrl.modules import NormalParamExtractor
+
+ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "silu": nn.SiLU}
+
+
+def activation(name: str) -> nn.Module:
+    if name not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {name!r}; choose one of {', '.join(ACTIVATIONS)}")
+    return ACTIVATIONS[name]()
+
+
+class BatchedLinear(nn.Module):
+    """``groups`` independent linear layers applied at once: x ``[*G, B, n_in]`` -> ``[*G, B, n_out]``
+    with weights ``[*G, n_in, n_out]``; initialised like ``nn.Linear`` per group."""
+
+    def __init__(self, groups: tuple[int, ...], n_in: int, n_out: int):
+        super().__init__()
+        bound = 1 / math.sqrt(n_in)
+        self.weight = nn.Parameter(torch.empty(*groups, n_in, n_out).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(*groups, 1, n_out).uniform_(-bound, bound))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.matmul(x, self.weight) + self.bias
+
+
+class MultiHeadActor(nn.Module):
+    def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
+                 act: str = "relu"):
+        super().__init__()
+        self.num_operators, self.action_dim = num_operators, action_dim
+        self.trunk = nn.Sequential(nn.Linear(obs_dim, hidden), activation(act),
+                                   nn.Linear(hidden, hidden), activation(act))
+        self.head1 = BatchedLinear((num_operators,), hidden, hidden)
+        self.head2 = BatchedLinear((num_operators,), hidden, 2 * action_dim)
+        self.act = activation(act)
+        self.extract = NormalParamExtractor()
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """obs ``[B, D]`` -> loc, scale ``[B, K, A]``."""
+        z = self.trunk(obs).unsqueeze(0)                        # [1, B, h]: every head reads it
+        out = self.head2(self.act(self.head1(z)))              # [K, B, 2A]
+        return self.extract(out.transpose(0, 1))
+
+
+class MultiHeadCritic(nn.Module):
+    def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
+                 act: str = "relu", num_qvalue_nets: int = 2):
+        super().__init__()
+        Q, K = num_qvalue_nets, num_operators
+        self.trunk1 = BatchedLinear((Q,), obs_dim, hidden)
+        self.trunk2 = BatchedLinear((Q,), hidden, hidden)
+        self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)
+        self.head2 = BatchedLinear((Q, K), hidden, 1)
+        self.act = activation(act)
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """obs ``[B, D]``, one action per operator ``[B, K, A]`` -> Q ``[2, B, K]``."""
+        z = self.act(self.trunk2(self.act(self.trunk1(obs.unsqueeze(0)))))           # [Q, B, h]
+        K = action.shape[1]
+        x = torch.cat([z.unsqueeze(1).expand(-1, K, -1, -1),
+                       action.transpose(0, 1).unsqueeze(0).expand(z.shape[0], -1, -1, -1)], -1)
+        return self.head2(self.act(self.head1(x))).squeeze(-1).transpose(1, 2)      # [Q, B, K]
