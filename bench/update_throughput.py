@@ -1,0 +1,133 @@
+"""Learner update cost: the K-operator SAC-X loss against the naive design, in one run.
+
+    python bench/update_throughput.py [--batch 256] [--hidden 256] [--operators 7] [--threads 2]
+
+(a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
+heads; (b) K TorchRL SACLoss updates, one per operator (the naive design, same widths); (c) one
+TorchRL SACLoss update; and this machine's float32 matmul rate. Prints the table, the achieved
+GFLOP/s of (a) as a share of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5).
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal
+from torchrl.objectives import SACLoss, SoftUpdate
+
+from trainers.loss import MultiOperatorSACLoss
+from trainers.networks import MultiHeadActor, MultiHeadCritic
+
+OBS, ACT = 48, 4
+
+
+def data(B: int, K: int, reward_dims: int) -> TensorDict:
+    return TensorDict({
+        "operator_obs": torch.randn(B, OBS), "action": torch.rand(B, ACT) * 2 - 1,
+        ("next", "operator_obs"): torch.randn(B, OBS), ("next", "reward"): torch.randn(B, reward_dims),
+        ("next", "terminated"): torch.zeros(B, 1, dtype=torch.bool),
+        ("next", "done"): torch.zeros(B, 1, dtype=torch.bool)}, [B])
+
+
+def timed(step, repeats: int) -> float:
+    for _ in range(3):
+        step()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def multi_operator_update(B, K, h):
+    loss = MultiOperatorSACLoss(MultiHeadActor(OBS, ACT, K, h), MultiHeadCritic(OBS, ACT, K, h), gamma=0.89)
+    opt = torch.optim.Adam([p for p in loss.parameters() if p.requires_grad], lr=3e-4)
+    td = data(B, K, K)
+
+    def step():
+        out = loss(td)
+        opt.zero_grad()
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+        opt.step()
+        loss.update_target(0.005)
+    return step
+
+
+def sac_update(B, h):
+    actor_net = nn.Sequential(MLP(OBS, 2 * ACT, num_cells=[h, h, h]), NormalParamExtractor())
+    actor = ProbabilisticActor(TensorDictModule(actor_net, ["operator_obs"], ["loc", "scale"]),
+                               in_keys=["loc", "scale"], distribution_class=TanhNormal,
+                               distribution_kwargs={"low": -1.0, "high": 1.0}, spec=Bounded(-1.0, 1.0, (ACT,)))
+
+    class Q(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.net = MLP(OBS + ACT, 1, num_cells=[h, h, h])
+
+        def forward(self, obs, act):
+            return self.net(torch.cat([obs, act], -1))
+    loss = SACLoss(actor, TensorDictModule(Q(), ["operator_obs", "action"], ["state_action_value"]),
+                   loss_function="l2", alpha_init=0.2)
+    loss.make_value_estimator(gamma=0.89)
+    updater = SoftUpdate(loss, eps=0.995)
+    opt = torch.optim.Adam(loss.parameters(), lr=3e-4)
+    td = data(B, 1, 1)
+
+    def step():
+        out = loss(td.clone(False))
+        opt.zero_grad()
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+        opt.step()
+        updater.step()
+    return step
+
+
+def multi_operator_flops(B, K, h) -> float:
+    """Matmul FLOPs of one (a) update: forward passes count 1x, passes with gradients 3x."""
+    actor = OBS * h + h * h + K * (h * h + h * 2 * ACT)
+    critic = 2 * (OBS * h + h * h + K * ((h + ACT) * h + h))
+    macs = actor * (1 + 3) + critic * (1 + 3 + 3)      # next (no grad) + current; target + q + q(pi)
+    return 2 * B * macs
+
+
+def matmul_rate(n=2048) -> float:
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    t = timed(lambda: a @ b, 10)
+    return 2 * n ** 3 / t
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--hidden", type=int, default=256)
+    ap.add_argument("--operators", type=int, default=7)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=20)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    B, K, h = args.batch, args.operators, args.hidden
+    a = timed(multi_operator_update(B, K, h), args.repeats)
+    naive = [sac_update(B, h) for _ in range(K)]
+    b = timed(lambda: [s() for s in naive], max(3, args.repeats // K))
+    c = timed(sac_update(B, h), args.repeats)
+    rate = matmul_rate()
+    achieved = multi_operator_flops(B, K, h) / a
+    print(f"batch={B} hidden={h} operators={K} threads={args.threads}")
+    print(f"{'update':<48} {'ms':>8}")
+    print(f"{'(a) MultiOperatorSACLoss, K heads in one pass':<48} {a * 1e3:>8.1f}")
+    print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
+    print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
+    print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
+    print(f"ratio_vs_naive={a / b:.2f}")
+
+
+if __name__ == "__main__":
+    main()
