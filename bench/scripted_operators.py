@@ -4,8 +4,7 @@
 
 (1) Chained: the planner scheduler chains the scripted operators; task success over
 ``--episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
-episodes run chained until the planner first chooses that operator (so its preconditions hold),
-then the scheduler is frozen to it; a trial succeeds when its success test holds for its hold time
+episodes run chained until that operator's preconditions hold, then the scheduler is frozen to it; a trial succeeds when its success test holds for its hold time
 within the operator's time-out (45 steps; insert 90). Prints a table; the last line is the worst ratio to its target.
 """
 from __future__ import annotations
@@ -38,10 +37,11 @@ def main():
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--tasks", nargs="+", default=list(TARGETS))
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--skip-chained", action="store_true")
     args = ap.parse_args()
     rows, worst = [], float("inf")
     t0 = time.time()
-    for name in args.tasks:
+    for name in [] if args.skip_chained else args.tasks:
         env, task, policy = build(name, args.seed)
         wins = sum(run_episode(env, policy, task)[0]
                    for _ in tqdm(range(args.episodes), desc=f"{name} chained", leave=False))
@@ -49,20 +49,17 @@ def main():
         rows.append((f"{name.upper()} chained", rate, TARGETS[name]))
         worst = min(worst, rate / TARGETS[name])
         env.close()
-    alone_task = "insert2" if "insert2" in args.tasks else args.tasks[0]
-    for op_task in dict.fromkeys(["stack", alone_task]):
-        if op_task not in args.tasks:
-            continue
+    for op_task in ("stack", "insert"):            # each operator in the simplest task that has it
         env, task, policy = build(op_task, args.seed + 1)
-        for k, op in enumerate(task.operators):
+        ops = [op for op in task.operators if (op == "insert") == (op_task == "insert")]
+        for op in ops:
+            k = task.operators.index(op)
             results = [single_operator_trial(env, policy, k)
                        for _ in tqdm(range(args.episodes), desc=f"{op} alone ({op_task})", leave=False)]
             results = [r for r in results if r is not None]
-            if not results or any(r[0].startswith(f"{op} alone") for r in rows):
-                continue
-            rate = sum(results) / len(results)
+            rate = sum(results) / len(results) if results else float("nan")
             rows.append((f"{op} alone ({op_task}, {len(results)} trials)", rate, ALONE_TARGET))
-            worst = min(worst, rate / ALONE_TARGET)
+            worst = min(worst, rate / ALONE_TARGET) if results else worst
         env.close()
     print(f"{'what':<40} {'success':>8} {'target':>7}")
     for what, rate, target in rows:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from envs.features import OPERATOR_OBS_DIM, CubeOperatorObservation
 from envs.grounding import CubeGrounding
 from envs.maniskill_env import ManiSkillEnv
 from envs.rewards import CubeRewards
@@ -33,5 +34,6 @@ def make_env(task_cfg, env_cfg, scheduler_cfg, operators_cfg, seed: int = 0):
     scheduler = make_scheduler(scheduler_cfg.name, task, operators_cfg.hold_steps,
                                timeout=operators_cfg.timeout, seed=seed, **options)
     env = operator_env(base, task, CubeGrounding(task, base.num_cubes), CubeRewards(task, base.num_cubes),
-                       dict(operators_cfg.hold_steps), scheduler)
+                       dict(operators_cfg.hold_steps), scheduler,
+                       CubeOperatorObservation(task, base.num_cubes), OPERATOR_OBS_DIM)
     return env, task

@@ -12,17 +12,21 @@ def _schedule(env) -> Schedule:
     raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
 
 
-def single_operator_trial(env, policy, op: int) -> bool | None:
-    """Run env 0 under its own scheduler until it first chooses operator ``op`` (so that ``op``'s
-    preconditions hold), then run ``op`` alone; True if its success test holds (for its hold time)
-    within its time-out, None if the scheduler never chose it before the episode ended."""
+def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
+    """Run env 0 under its own scheduler until it chooses ``op`` or ``op``'s preconditions have held
+    (some ground variant applicable) for ``settle`` steps in a row, then run ``op`` alone, bound to
+    an applicable variant; True if its success test holds (for its hold time) within its time-out,
+    None if neither happened. ``settle`` skips states where the preconditions hold only for an
+    instant (the gripper commanded closed, its fingers still open)."""
     schedule = _schedule(env)
     scheduler = schedule.scheduler
     task = scheduler.task
     td = env.reset()
     try:
+        of_op, held = task.variant_op == op, 0
         for _ in range(10**6):
-            if int(td["operator"][0]) == op:
+            held = held + 1 if (task.applicable(td["predicates"][:1].cpu())[0] & of_op).any() else 0
+            if held >= settle or int(td["operator"][0]) == op:
                 schedule.scheduler = FixedScheduler(task, dict(zip(task.operators, scheduler.hold.tolist())),
                                                     task.operators[op], timeout=10**9)
                 for _ in range(int(scheduler.timeout[op])):

@@ -11,7 +11,9 @@
   ``operator`` and ``binding`` arrive with the observation, like a goal in goal-conditioned RL:
   any policy, collector or random rollout sees them, and rewards are computed relative to the
   binding the action was taken under.
-- ``operator_env(env, task, grounding_fn, reward_fn, hold_steps, scheduler)`` composes the three.
+- ``OperatorObservation(fn, dim)`` writes the binding-relative policy input ``operator_obs``.
+- ``operator_env(env, task, grounding_fn, reward_fn, hold_steps, scheduler, observation_fn)``
+  composes them.
 """
 from __future__ import annotations
 
@@ -165,14 +167,43 @@ class Schedule(Transform):
         return observation_spec
 
 
+class OperatorObservation(Transform):
+    """Policy input relative to the current binding: ``observation_fn(td) -> [B, dim]`` written to
+    ``operator_obs`` after the scheduler has chosen (so it describes the operator about to act)."""
+
+    def __init__(self, observation_fn: Callable[[TensorDictBase], torch.Tensor], dim: int,
+                 out_key: str = "operator_obs"):
+        super().__init__(in_keys=[], out_keys=[out_key])
+        self.observation_fn, self.dim, self.out_key = observation_fn, int(dim), out_key
+
+    def _write(self, td: TensorDictBase) -> TensorDictBase:
+        td.set(self.out_key, self.observation_fn(td))
+        return td
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._write(next_tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._write(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_key] = Unbounded((*observation_spec.shape, self.dim),
+                                                   device=observation_spec.device)
+        return observation_spec
+
+
 def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,
-                 hold_steps: dict[str, int], scheduler) -> TransformedEnv:
+                 hold_steps: dict[str, int], scheduler, observation_fn: Callable | None = None,
+                 observation_dim: int | None = None) -> TransformedEnv:
     """Wrap ``env`` so it outputs ``predicates``, the scheduled ``operator`` and ``binding``, one
-    reward per operator of ``task`` and ``operator_success``."""
+    reward per operator of ``task``, ``operator_success`` and, given ``observation_fn``, the
+    binding-relative policy input ``operator_obs``."""
     missing = [o for o in task.operators if o not in hold_steps]
     if missing:
         raise ValueError(f"hold_steps has no entry for operator(s) {missing} of the domain")
-    return TransformedEnv(env, Compose(
-        GroundPredicates(grounding_fn, len(task.atoms)),
-        OperatorRewards(reward_fn, [hold_steps[o] for o in task.operators]),
-        Schedule(scheduler)))
+    transforms = [GroundPredicates(grounding_fn, len(task.atoms)),
+                  OperatorRewards(reward_fn, [hold_steps[o] for o in task.operators]),
+                  Schedule(scheduler)]
+    if observation_fn is not None:
+        transforms.append(OperatorObservation(observation_fn, observation_dim))
+    return TransformedEnv(env, Compose(*transforms))

@@ -24,7 +24,7 @@ def test_chained_scripted_operators_reach_the_goal(make_operator_env, task_name,
     assert summary["reach"]["runs"] >= episodes and summary["reach"]["success_rate"] > 0.8
 
 
-@pytest.mark.parametrize("op_name", ["reach", "close", "lift", "stack"])
+@pytest.mark.parametrize("op_name", ["open", "close", "reach", "lift", "move", "stack"])
 def test_each_operator_alone_from_states_where_its_preconditions_hold(make_operator_env, op_name):
     env, task = make_operator_env("stack", seed=21)
     policy = ScriptedOperators(task, env.base_env.num_cubes)
