@@ -1,0 +1,14 @@
+# python -m trainers.evaluate checkpoint=<run_dir> episodes=20
+checkpoint: null
+task: null              # default: the task the checkpoint was trained on; e.g. task=insert
+episodes: 20
+operator_trials: 10
+seed: 1000
+video: false
+wandb_mode: offline
+
+hydra:
+  run:
+    dir: outputs/evaluate/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,53 @@
+# SAC-X over planning operators: python -m trainers.train task=stack scheduler=planner seed=0
+defaults:
+  - task: stack
+  - env: tray
+  - scheduler: planner
+  - operators: paper
+  - _self_
+
+algo: sacx              # multi-operator SAC (every operator's head trained on every transition)
+seed: 0
+resume: null            # a run directory: continue it from its last checkpoint, same config
+
+learner:
+  hidden: 256
+  activation: relu
+  lr: 3.0e-4
+  batch_size: 256
+  gamma: 0.89           # the authors' code (LfGP: 0.99)
+  tau: 0.005
+  alpha_init: 0.2
+  grad_clip: 10.0
+  utd: 1.0              # gradient updates per env frame
+
+collector:
+  kind: single          # single | multisync (env processes)
+  workers: 2            # multisync only
+  frames: 200000
+  frames_per_batch: 200
+  warmup_frames: 10000  # random actions first
+
+buffer:
+  size: 1000000
+  storage: memory       # memory | memmap (under the run directory)
+
+eval:
+  every_frames: 20000
+  episodes: 10          # chained task episodes (planner, deterministic actions)
+  operator_trials: 5    # per operator (Algorithm 2)
+  seed: 1000
+
+checkpoint:
+  every_frames: 20000
+  replay_buffer: false  # also save the replay buffer
+
+logging:
+  wandb_mode: offline   # offline | online | disabled
+  project: rlops
+
+hydra:
+  run:
+    dir: runs/${task.name}/${scheduler.name}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,78 @@
+"""Checkpoints that resume a run exactly and refuse what does not belong to it.
+
+A checkpoint holds tensors and plain Python values only, and is read with
+``torch.load(weights_only=True)``: loading never unpickles arbitrary objects.
+"""
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+CHECKPOINT = "checkpoint.pt"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used; the message says why and what to do."""
+
+
+def rng_state() -> dict:
+    np_state = np.random.get_state()
+    return {"torch": torch.get_rng_state(), "numpy_keys": torch.from_numpy(np_state[1].astype(np.int64)),
+            "numpy_pos": int(np_state[2]), "python": random.getstate()}
+
+
+def set_rng_state(state: dict):
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(("MT19937", state["numpy_keys"].numpy().astype(np.uint32), state["numpy_pos"], 0, 0.0))
+    random.setstate(state["python"])
+
+
+def comparable(cfg) -> dict:
+    """The config a checkpoint must match: everything but where and whether to resume."""
+    c = OmegaConf.to_container(cfg, resolve=True)
+    c.pop("resume", None)
+    return c
+
+
+def config_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
+    out = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k, "<missing>"), b.get(k, "<missing>")
+        if isinstance(va, dict) and isinstance(vb, dict):
+            out += config_diff(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            out.append(f"{prefix}{k}: checkpoint {vb!r}, now {va!r}")
+    return out
+
+
+def save(run_dir: Path, state: dict):
+    """Atomically replace the run's checkpoint (a crash mid-write keeps the previous one)."""
+    path = run_dir / CHECKPOINT
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)
+
+
+def load(path: Path, cfg=None) -> dict:
+    path = Path(path)
+    if path.is_dir():
+        path = path / CHECKPOINT
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}; pass a run directory written by trainers.train")
+    try:
+        state = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:
+        raise CheckpointError(f"{path} is not a readable rlops checkpoint ({type(exc).__name__}: {exc}); "
+                              "it may be truncated or from another program") from exc
+    if not isinstance(state, dict) or "config" not in state or "models" not in state:
+        raise CheckpointError(f"{path} is not an rlops checkpoint (no config or models in it)")
+    if cfg is not None:
+        diff = config_diff(comparable(cfg), state["config"])
+        if diff:
+            raise CheckpointError(f"{path} was written by another config; resume with the same overrides, "
+                                  "or start a new run. Differences:\n  " + "\n  ".join(diff))
+    return state
