@@ -52,7 +52,8 @@ def git_revision() -> str:
 
 
 class Logger:
-    """wandb (offline unless asked) and a CSV file with the same rows."""
+    """wandb (offline unless asked) and ``metrics.csv`` in long form (frames, metric, value), whose
+    columns stay fixed however many metrics a row has."""
 
     def __init__(self, run_dir: Path, cfg, run_id: str | None):
         import wandb
@@ -66,14 +67,14 @@ class Logger:
         return self.run.id
 
     def log(self, frames: int, row: dict):
-        row = {"frames": frames, **{k: float(v) for k, v in row.items()}}
+        row = {k: float(v) for k, v in row.items()}
         self.run.log(row, step=frames)
         new = not self.path.exists()
         with self.path.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(row), extrasaction="ignore")
+            w = csv.writer(f)
             if new:
-                w.writeheader()
-            w.writerow(row)
+                w.writerow(["frames", "metric", "value"])
+            w.writerows([frames, k, v] for k, v in row.items())
 
     def close(self):
         self.run.finish()
@@ -84,8 +85,9 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         raise ValueError(f"algo={cfg.algo!r} is not built yet; choose one of {', '.join(ALGOS)}")
     state = ckpt.load(run_dir, cfg) if cfg.resume else None
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    (run_dir / "run.txt").write_text(f"git_revision={git_revision()}\nseed={cfg.seed}\n")
+    if state is None:      # a resumed run keeps its files: its config was checked to be the same
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        (run_dir / "run.txt").write_text(f"git_revision={git_revision()}\nseed={cfg.seed}\n")
     torch.manual_seed(cfg.seed)
 
     probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
@@ -138,11 +140,13 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         ckpt.save(run_dir, state)
 
     for batch in collector if remaining > 0 else []:
+        for t in range(batch.shape[-1]):               # batch is [envs, time]
+            step = batch[..., t]
+            stats.update(step["operator"], step["sched_steps"] == 0, step["next", "operator_success"])
         batch = batch.reshape(-1)
         n = batch.numel()
         frames += n
         buffer.extend(batch)
-        stats.update(batch["operator"], batch["sched_steps"] == 0, batch["next", "operator_success"])
         row = {}
         if frames >= C.warmup_frames:
             for _ in range(max(int(n * L.utd), 1)):

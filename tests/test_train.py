@@ -1,0 +1,104 @@
+"""Training, resuming and evaluating through the Hydra entry points, on the real simulator."""
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from trainers import checkpoint as ckpt
+
+SMALL = ["task=stack", "collector.frames_per_batch=100", "collector.warmup_frames=200",
+         "learner.batch_size=32", "learner.hidden=32", "learner.utd=0.25", "eval.episodes=1",
+         "eval.operator_trials=1", "checkpoint.every_frames=200", "logging.wandb_mode=offline"]
+
+
+def train_cmd(run_dir, *overrides):
+    return [sys.executable, "-m", "trainers.train", *SMALL, *overrides, f"hydra.run.dir={run_dir}"]
+
+
+def metrics(run_dir: Path) -> list[tuple[int, str, float]]:
+    rows = (run_dir / "metrics.csv").read_text().strip().splitlines()[1:]
+    return [(int(f), m, float(v)) for f, m, v in (r.split(",") for r in rows)]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("runs") / "short"
+    out = subprocess.run(train_cmd(run_dir, "collector.frames=400", "eval.every_frames=400"),
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.strip().splitlines()[-1] == f"run_dir={run_dir}"
+    return run_dir
+
+
+def test_short_training_run_writes_everything(short_run):
+    rows = metrics(short_run)
+    names = {m for _, m, _ in rows}
+    assert {"loss/loss_qvalue", "alpha/reach", "eval/chained_success", "frames_per_s"} <= names
+    assert max(f for f, _, _ in rows) == 400
+    assert "learner:" in (short_run / "config.yaml").read_text()
+    assert "git_revision=" in (short_run / "run.txt").read_text()
+    assert list((short_run / "wandb").glob("offline-run-*"))
+    state = torch.load(short_run / ckpt.CHECKPOINT, weights_only=True)
+    assert state["frames"] == 400 and state["updates"] > 0
+
+
+def test_evaluate_prints_chained_success(short_run, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={short_run}", "episodes=1",
+                          "operator_trials=1", f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    last = out.stdout.strip().splitlines()[-1]
+    assert last.startswith("chained_success=") and 0.0 <= float(last.split("=")[1]) <= 1.0
+
+
+def test_resume_continues_where_the_run_stopped(tmp_path):
+    run_dir = tmp_path / "resumable"
+    args = ["collector.frames=800", "eval.every_frames=100000"]
+    proc = subprocess.Popen(train_cmd(run_dir, *args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stopped_at = None
+    deadline = time.time() + 600
+    while time.time() < deadline and proc.poll() is None:
+        path = run_dir / ckpt.CHECKPOINT
+        if path.exists():
+            try:
+                stopped_at = torch.load(path, weights_only=True)["frames"]
+            except Exception:
+                stopped_at = None                         # being written: try again
+            if stopped_at is not None and stopped_at < 800:
+                proc.kill()
+                break
+        time.sleep(0.1)
+    proc.wait()
+    assert stopped_at is not None and stopped_at < 800, "the run was not stopped after a checkpoint"
+    config_before = (run_dir / "config.yaml").read_text()
+    out = subprocess.run(train_cmd(tmp_path / "hydra", *args, f"resume={run_dir}"), capture_output=True,
+                         text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    assert state["frames"] == 800
+    resumed = [f for f, m, _ in metrics(run_dir) if m == "frames_per_s"]
+    assert resumed[-1] == 800 and stopped_at + 100 in resumed      # the counter went on from the checkpoint
+    assert (run_dir / "config.yaml").read_text() == config_before
+
+
+def test_resume_refuses_a_checkpoint_from_another_config(short_run, tmp_path):
+    out = subprocess.run(train_cmd(tmp_path, "collector.frames=400", "eval.every_frames=400", "learner.lr=1e-3",
+                                   f"resume={short_run}"), capture_output=True, text=True, timeout=600)
+    assert out.returncode != 0
+    assert "written by another config" in out.stderr and "learner.lr" in out.stderr
+
+
+def test_corrupt_checkpoint_is_refused(tmp_path):
+    (tmp_path / ckpt.CHECKPOINT).write_bytes(b"not a checkpoint")
+    with pytest.raises(ckpt.CheckpointError, match="not a readable rlops checkpoint"):
+        ckpt.load(tmp_path)
+    with pytest.raises(ckpt.CheckpointError, match="no checkpoint at"):
+        ckpt.load(tmp_path / "elsewhere")
+
+
+def test_unbuilt_algorithm_is_named(tmp_path):
+    out = subprocess.run(train_cmd(tmp_path, "algo=bc"), capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0 and "algo='bc' is not built yet" in out.stderr
