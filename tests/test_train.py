@@ -102,3 +102,13 @@ def test_corrupt_checkpoint_is_refused(tmp_path):
 def test_unbuilt_algorithm_is_named(tmp_path):
     out = subprocess.run(train_cmd(tmp_path, "algo=bc"), capture_output=True, text=True, timeout=300)
     assert out.returncode != 0 and "algo='bc' is not built yet" in out.stderr
+
+
+def test_runs_notebook_plots_the_short_run(short_run, monkeypatch):
+    import nbformat
+    from nbclient import NotebookClient
+    monkeypatch.setenv("RLOPS_RUN_DIRS", str(short_run))
+    path = Path(__file__).parents[1] / "notebooks" / "runs.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3").execute()
+    assert sum(o.get("output_type") == "display_data" for c in nb.cells for o in c.get("outputs", [])) >= 2
