@@ -15,7 +15,6 @@ from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from envs.factory import CONF_DIR, make_env
 from rlops.evaluation import single_operator_trial

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import torch
 from omegaconf import OmegaConf
 from tqdm import tqdm
 

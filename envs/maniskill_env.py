@@ -18,7 +18,6 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-import envs.tray  # noqa: F401  registers the tasks
 from envs import constants as C
 from envs.tray import GOALS
 
@@ -68,7 +67,7 @@ class ManiSkillEnv(EnvBase):
 
     # ---- specs -------------------------------------------------------------------------------
     def _make_specs(self):
-        B, N = self.batch_size, self.num_cubes
+        B = self.batch_size
         state = self._read_state()
         self.observation_spec = Composite(
             observation=Unbounded(shape=(*B, self._observation().shape[-1]), device=self.device),

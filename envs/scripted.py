@@ -11,7 +11,6 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from envs import constants as C
 from envs.controller import ClampedEEPosControllerConfig
 from envs.grounding import CubeBinding, thing_pos
 from envs.tray import CHAMFER, CUBE_HALF, EE_STEP, SLOT_DEPTH, WORKSPACE_LOW

@@ -4,7 +4,6 @@ import subprocess
 import sys
 
 import pytest
-import torch
 
 from envs.demo import run_episode
 from envs.scripted import ScriptedOperators

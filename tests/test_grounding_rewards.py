@@ -1,5 +1,4 @@
 """State variables and operator rewards on cubes placed in known poses in the real simulator."""
-import pytest
 import torch
 
 from conftest import place_cube

@@ -1,9 +1,7 @@
 """The tray world on the real ManiSkill simulator, through the TorchRL adapter."""
 import math
 
-import numpy as np
 import pytest
-import sapien
 import torch
 from torchrl.envs.utils import check_env_specs
 

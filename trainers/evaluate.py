@@ -15,7 +15,6 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env
 from rlops.evaluation import single_operator_trial
