@@ -34,14 +34,18 @@ def main():
     ap.add_argument("--frames", type=int, default=50000)
     ap.add_argument("--trials", type=int, default=50)
     ap.add_argument("--run-dir", default=f"runs/bench_learning/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
+    ap.add_argument("--skip-train", action="store_true", help="evaluate the run already in --run-dir")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=[*DEFAULTS, f"collector.frames={args.frames}", *args.overrides])
     run_dir = Path(args.run_dir)
-    t0 = time.time()
-    train(cfg, run_dir)
-    train_s = time.time() - t0
+    if args.skip_train:   # wall time of the earlier training: its first file to its last checkpoint
+        train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
+    else:
+        t0 = time.time()
+        train(cfg, run_dir)
+        train_s = time.time() - t0
     env, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.eval.seed)
     t0 = time.time()
     td = env.reset()

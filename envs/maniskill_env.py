@@ -115,7 +115,7 @@ class ManiSkillEnv(EnvBase):
         return self._output(reward=None)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").clamp(-1, 1)
+        action = tensordict.get("action").detach().clamp(-1, 1)
         for sim, sl in zip(self._sims, self._slices):
             sim.step(action[sl].to(sim.device))
         self._last_gripper = action[:, 3:4].clone()

@@ -1,6 +1,8 @@
 """Single-operator evaluation (the paper's Algorithm 2) on any env built by ``operator_env``."""
 from __future__ import annotations
 
+import torch
+
 from rlops.schedulers import FixedScheduler
 from rlops.transforms import Schedule
 
@@ -12,6 +14,7 @@ def _schedule(env) -> Schedule:
     raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
 
 
+@torch.no_grad()
 def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
     """Run env 0 under its own scheduler until it chooses ``op`` or ``op``'s preconditions have held
     (some ground variant applicable) for ``settle`` steps in a row, then run ``op`` alone, bound to
