@@ -26,6 +26,8 @@ BINDING_KEY = "sched_binding"
 
 
 class Scheduler(TensorDictModuleBase):
+    disturbance_hold = 1      # steps a disturbance must last to force a new choice (see _disturbed)
+
     def __init__(self, task: SymbolicTask, hold_steps: dict[str, int], timeout: int | dict[str, int] = 45,
                  period: int | None = None, seed: int = 0):
         super().__init__()
@@ -51,7 +53,7 @@ class Scheduler(TensorDictModuleBase):
         return torch.tensor([int(value.get(o, value.get("default"))) for o in self.task.operators])
 
     def state_spec(self, batch_size) -> Composite:
-        """Specs of the memory keys, for ``TensorDictPrimer`` (zeros at reset)."""
+        """Specs of the memory keys (``Schedule`` adds them to the env's observation spec)."""
         spec = lambda n: Unbounded((*batch_size, n), dtype=torch.long)
         return Composite({**{k: spec(1) for k in STATE_KEYS}, BINDING_KEY: spec(self.task.arity)},
                          shape=batch_size)
@@ -100,8 +102,6 @@ class Scheduler(TensorDictModuleBase):
         """Binding of newly chosen variants: their arguments' object indices."""
         return self.task.variant_args.to(variant.device)[variant]
 
-    disturbance_hold = 1
-
     def _disturbed(self, preds, plan_len) -> torch.Tensor:
         """Whether each env is disturbed now; ``disturbance_hold`` steps in a row force a new choice."""
         return torch.zeros_like(plan_len, dtype=torch.bool)
@@ -128,8 +128,9 @@ class PlannerScheduler(Scheduler):
     passing through states where its preconditions briefly fail, such as insert lowering a cube
     below the lifted height or a released cube falling into its slot, does not). Where no plan
     exists (a transient physical state) or the goal holds it runs ``fallback`` (any operator if
-    unset; the cube world uses ``open``, as the authors' code does). A binding position the operator lacks (reach has no target)
-    is filled from the plan's next step on the same objects, so policies know where the block goes.
+    unset; the cube world uses ``open``, as the authors' code does). A binding position the
+    operator lacks (reach has no target) is filled from the plan's next step on the same objects,
+    so policies know where the block goes.
     """
 
     def __init__(self, task: SymbolicTask, hold_steps, fallback: str | None = None, disturbance_steps: int = 2,
