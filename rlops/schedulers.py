@@ -177,6 +177,23 @@ class UniformScheduler(Scheduler):
         return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
 
 
+class WeightedScheduler(Scheduler):
+    """LfGP's weighted scheduler: the main operator with probability ``main_prob``, the others
+    sharing the rest equally; bound at random (applicable bindings first)."""
+
+    def __init__(self, task: SymbolicTask, hold_steps, main: str, main_prob: float = 0.5, **kw):
+        super().__init__(task, hold_steps, **kw)
+        if not 0.0 <= main_prob <= 1.0:
+            raise ValueError(f"main_prob={main_prob} must lie in [0, 1]")
+        K, k = len(task.operators), task.operator_index(main)
+        self.probs = torch.full((K,), (1.0 - main_prob) / max(K - 1, 1))
+        self.probs[k] = main_prob
+
+    def _choose(self, preds, td):
+        ops = torch.multinomial(self.probs, preds.shape[0], replacement=True, generator=self.generator)
+        return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
+
+
 class FixedScheduler(Scheduler):
     """One operator throughout (single-operator training and evaluation), bound to an
     applicable binding where one exists."""
@@ -190,11 +207,12 @@ class FixedScheduler(Scheduler):
         return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
 
 
-SCHEDULERS = {"planner": PlannerScheduler, "uniform": UniformScheduler, "fixed": FixedScheduler}
+SCHEDULERS = {"planner": PlannerScheduler, "uniform": UniformScheduler, "weighted": WeightedScheduler,
+              "fixed": FixedScheduler}
 
 
 def make_scheduler(name: str, task: SymbolicTask, hold_steps, timeout: int = 45, seed: int = 0, **options):
-    """Scheduler by config name (``scheduler=planner|uniform|fixed``)."""
+    """Scheduler by config name (``scheduler=planner|uniform|weighted|fixed``)."""
     if name not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {name!r}; choose one of: {', '.join(SCHEDULERS)}")
     timeout = timeout if isinstance(timeout, int) else dict(timeout)

@@ -57,3 +57,18 @@ def test_quickstart_notebook_runs():
     nb = nbformat.read(path, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3").execute()
     assert any(o.get("output_type") == "display_data" for c in nb.cells for o in c.get("outputs", []))
+
+
+def test_weighted_scheduler_prefers_its_main_operator():
+    from rlops.examples.lamp_world import HERE
+    from rlops.schedulers import make_scheduler
+    from rlops.symbolic import SymbolicTask
+    import pytest
+    task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
+    sched = make_scheduler("weighted", task, {"approach": 1, "switch": 1}, main="switch", main_prob=0.9)
+    preds = torch.zeros(2000, len(task.atoms), dtype=torch.bool)
+    variant, _ = sched._choose(preds, None)
+    share = (task.variant_op[variant] == task.operator_index("switch")).float().mean()
+    assert 0.85 < share < 0.95
+    with pytest.raises(ValueError, match="main_prob"):
+        make_scheduler("weighted", task, {"approach": 1, "switch": 1}, main="switch", main_prob=1.5)
