@@ -63,7 +63,7 @@ def main():
     trials = [t for t in trials if t is not None]
     print(f"run_dir={run_dir} frames={args.frames} train_s={train_s:.0f} "
           f"loop_fps={args.frames / train_s:.0f} env_fps={env_fps:.0f} ratio={args.frames / train_s / env_fps:.2f}")
-    print(f"config: {' '.join(DEFAULTS + args.overrides)}")
+    print(f"config: learner={dict(cfg.learner)} collector={dict(cfg.collector)}")
     print(f"reach_success={sum(trials) / max(len(trials), 1):.3f}")
 
 
