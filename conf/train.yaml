@@ -6,7 +6,7 @@ defaults:
   - operators: paper
   - _self_
 
-algo: sacx              # multi-operator SAC (every operator's head trained on every transition)
+algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task reward
 seed: 0
 resume: null            # a run directory: continue it from its last checkpoint, same config
 

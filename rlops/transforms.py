@@ -4,7 +4,7 @@
   step and reset, from whatever the env outputs (``grounding_fn(tensordict) -> [B, P]``).
 - ``OperatorRewards(reward_fn, hold_steps)`` replaces ``reward`` by one reward per operator
   ``[B, K]`` and writes ``operator_success`` (bool ``[B, K]``): an operator's success test has held
-  for its hold time. ``reward_fn(tensordict, next_tensordict) -> (reward [B, K], success [B, K])``
+  for its hold time; the env's own reward stays as ``task_reward``. ``reward_fn(tensordict, next_tensordict) -> (reward [B, K], success [B, K])``
   sees the step's input (action, binding) and output. The hold counters travel in the tensordict
   (``operator_held``), so partial resets and replays need no hidden state.
 - ``Schedule(scheduler)`` runs a scheduler (``rlops.schedulers``) after every step and reset, so
@@ -68,6 +68,7 @@ class OperatorRewards(Transform):
     """Every operator's reward ``[*B, K]`` and held success ``operator_success`` ``[*B, K]``."""
 
     HELD_KEY = "operator_held"
+    TASK_REWARD_KEY = "task_reward"     # the env's own reward, kept for flat baselines
 
     def __init__(self, reward_fn: Callable, hold_steps: Sequence[int],
                  success_key: str = "operator_success"):
@@ -88,6 +89,7 @@ class OperatorRewards(Transform):
                              f"expected [..., {K}] each (one per operator)")
         held = tensordict.get(self.HELD_KEY)
         held = torch.where(success, held + 1, torch.zeros_like(held))
+        next_tensordict.set(self.TASK_REWARD_KEY, next_tensordict.get("reward").to(torch.float32))
         next_tensordict.set("reward", reward.to(torch.float32))
         next_tensordict.set(self.HELD_KEY, held)
         next_tensordict.set(self.success_key, held >= self.hold.to(held.device))
@@ -102,6 +104,7 @@ class OperatorRewards(Transform):
             fresh = torch.where(mask, fresh, old)
         tensordict_reset.set(self.HELD_KEY, fresh)
         tensordict_reset.set(self.success_key, fresh >= self.hold.to(fresh.device))
+        tensordict_reset.set(self.TASK_REWARD_KEY, torch.zeros((*B, 1), device=dev))
         return tensordict_reset
 
     def transform_reward_spec(self, reward_spec: Composite) -> Composite:
@@ -113,6 +116,7 @@ class OperatorRewards(Transform):
         B, dev = observation_spec.shape, observation_spec.device
         observation_spec[self.success_key] = Categorical(2, (*B, self.num_operators), dtype=torch.bool, device=dev)
         observation_spec[self.HELD_KEY] = Unbounded((*B, self.num_operators), dtype=torch.long, device=dev)
+        observation_spec[self.TASK_REWARD_KEY] = Unbounded((*B, 1), device=dev)
         return observation_spec
 
 

@@ -99,6 +99,16 @@ def test_corrupt_checkpoint_is_refused(tmp_path):
         ckpt.load(tmp_path / "elsewhere")
 
 
+def test_flat_sac_baseline_trains_on_the_task_reward(tmp_path):
+    run_dir = tmp_path / "sac"
+    out = subprocess.run(train_cmd(run_dir, "algo=sac", "collector.frames=300", "eval.every_frames=300"),
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    assert state["models"]["actor"]["head2.weight"].shape[0] == 1          # one head
+    assert "alpha/task" in {m for _, m, _ in metrics(run_dir)}
+
+
 def test_unbuilt_algorithm_is_named(tmp_path):
     out = subprocess.run(train_cmd(tmp_path, "algo=bc"), capture_output=True, text=True, timeout=300)
     assert out.returncode != 0 and "algo='bc' is not built yet" in out.stderr

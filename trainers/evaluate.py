@@ -69,11 +69,13 @@ def main(cfg: DictConfig) -> float:
     sched = OmegaConf.load(CONF_DIR / "scheduler/planner.yaml")
     env, task = make_env(task_cfg, env_cfg, sched, train_cfg.operators, seed=cfg.seed)
     actor = load_actor(state, train_cfg)
-    if actor.num_operators != len(task.operators):
+    flat = train_cfg.algo == "sac"                  # one head, no operators to evaluate alone
+    if not flat and actor.num_operators != len(task.operators):
         raise ckpt.CheckpointError(f"the checkpoint has {actor.num_operators} operator heads, the task's "
                                    f"domain {len(task.operators)}")
     frames = [] if cfg.video else None
-    result = evaluate_policy(env, task, operator_policy(actor), cfg.episodes, cfg.operator_trials, cfg.seed, frames)
+    trials = 0 if flat else cfg.operator_trials
+    result = evaluate_policy(env, task, operator_policy(actor), cfg.episodes, trials, cfg.seed, frames)
     for k, v in result.items():
         print(f"{k}={v:.3f}")
     if frames:

@@ -24,14 +24,14 @@ from trainers.networks import MultiHeadActor, MultiHeadCritic
 class MultiOperatorSACLoss(LossModule):
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
                  alpha_init: float = 0.2, target_entropy: float | None = None,
-                 observation_key: str = "operator_obs"):
+                 observation_key: str = "operator_obs", reward_key: str = "reward"):
         super().__init__()
         self.actor, self.critic = actor, critic
         self.target_critic = copy.deepcopy(critic).requires_grad_(False)
         K, A = actor.num_operators, actor.action_dim
         self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
         self.target_entropy = -float(A) if target_entropy is None else float(target_entropy)
-        self.gamma, self.observation_key = float(gamma), observation_key
+        self.gamma, self.observation_key, self.reward_key = float(gamma), observation_key, reward_key
 
     def _policy(self, obs: torch.Tensor) -> TanhNormal:
         loc, scale = self.actor(obs)
@@ -41,7 +41,7 @@ class MultiOperatorSACLoss(LossModule):
         obs, next_obs = td[self.observation_key], td["next", self.observation_key]
         K = self.actor.num_operators
         alpha = self.log_alpha.detach().exp()                                          # [K]
-        reward = td["next", "reward"]                                                  # [B, K]
+        reward = td["next", self.reward_key]                                           # [B, K]
         not_done = 1.0 - td["next", "terminated"].float()                              # [B, 1]
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()

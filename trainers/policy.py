@@ -11,7 +11,8 @@ from trainers.networks import MultiHeadActor
 
 
 class ScheduledHead(nn.Module):
-    """``(operator_obs [B, D], operator [B, 1]) -> loc, scale [B, A]`` of head ``operator``."""
+    """``(operator_obs [B, D], operator [B, 1]) -> loc, scale [B, A]`` of head ``operator``
+    (of head 0 whatever the operator for a one-head actor: flat SAC)."""
 
     def __init__(self, actor: MultiHeadActor):
         super().__init__()
@@ -19,6 +20,7 @@ class ScheduledHead(nn.Module):
 
     def forward(self, obs: torch.Tensor, operator: torch.Tensor):
         loc, scale = self.actor(obs)
+        operator = operator.clamp(max=loc.shape[1] - 1)
         idx = operator.reshape(-1, 1, 1).expand(-1, 1, loc.shape[-1])
         return loc.gather(1, idx).squeeze(1), scale.gather(1, idx).squeeze(1)
 

@@ -35,7 +35,7 @@ from trainers.loss import MultiOperatorSACLoss
 from trainers.networks import MultiHeadActor, MultiHeadCritic
 from trainers.policy import operator_policy
 
-ALGOS = ("sacx",)
+ALGOS = ("sacx", "sac")     # sac: flat SAC, one head on the task's own (sparse) reward
 
 
 def env_factory(cfg, num_envs: int = 1, seed: int = 0):
@@ -91,13 +91,14 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     torch.manual_seed(cfg.seed)
 
     probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
-    K = len(task.operators)
+    K = len(task.operators) if cfg.algo == "sacx" else 1
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
     L = cfg.learner
     actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation)
     critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation)
-    loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init)
+    loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
+                                reward_key="reward" if cfg.algo == "sacx" else "task_reward")
     optim = {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr),
              "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
              "alpha": torch.optim.Adam([loss.log_alpha], lr=L.lr)}
@@ -160,7 +161,7 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
                 loss.update_target(L.tau)
                 updates += 1
             row.update({f"loss/{k}": out[k].item() for k in ("loss_actor", "loss_qvalue", "loss_alpha")})
-            for k, name in enumerate(task.operators):
+            for k, name in enumerate(task.operators[:K] if K > 1 else ["task"]):
                 row[f"alpha/{name}"] = out["alpha"][k].item()
                 row[f"q/{name}"] = out["q_mean"][k].item()
                 row[f"entropy/{name}"] = out["entropy"][k].item()
@@ -174,7 +175,8 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         row["frames_per_s"] = (frames - bar.n) / max(time.time() - t0, 1e-9)
         t0 = time.time()
         if frames >= next_eval:
-            latest = evaluate_policy(eval_env, task, policy, cfg.eval.episodes, cfg.eval.operator_trials, cfg.eval.seed)
+            trials = cfg.eval.operator_trials if K > 1 else 0     # flat SAC has no operator heads
+            latest = evaluate_policy(eval_env, task, policy, cfg.eval.episodes, trials, cfg.eval.seed)
             row.update({f"eval/{k}": v for k, v in latest.items()})
             next_eval += cfg.eval.every_frames
         logger.log(frames, row)
