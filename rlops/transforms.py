@@ -35,33 +35,51 @@ def _reset_mask(tensordict: TensorDictBase | None, batch_size, device) -> torch.
     return mask.reshape(batch_size)
 
 
-class GroundPredicates(Transform):
+class _ComputedKey(Transform):
+    """Writes ``fn(tensordict)`` under ``out_key`` after every step and every reset."""
+
+    def __init__(self, fn: Callable[[TensorDictBase], torch.Tensor], out_key: str):
+        super().__init__(in_keys=[], out_keys=[out_key])
+        self.fn, self.out_key = fn, out_key
+
+    def _value(self, td: TensorDictBase) -> torch.Tensor:
+        return self.fn(td)
+
+    def _spec(self, batch_shape, device):
+        raise NotImplementedError
+
+    def _write(self, td: TensorDictBase) -> TensorDictBase:
+        td.set(self.out_key, self._value(td))
+        return td
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._write(next_tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._write(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_key] = self._spec(observation_spec.shape, observation_spec.device)
+        return observation_spec
+
+
+class GroundPredicates(_ComputedKey):
     """Symbolic state of every env: ``predicates`` bool ``[*B, num_atoms]``."""
 
     def __init__(self, grounding_fn: Callable[[TensorDictBase], torch.Tensor], num_atoms: int,
                  out_key: str = "predicates"):
-        super().__init__(in_keys=[], out_keys=[out_key])
-        self.grounding_fn, self.num_atoms, self.out_key = grounding_fn, int(num_atoms), out_key
+        super().__init__(grounding_fn, out_key)
+        self.num_atoms = int(num_atoms)
 
-    def _ground(self, td: TensorDictBase) -> TensorDictBase:
-        preds = self.grounding_fn(td)
+    def _value(self, td: TensorDictBase) -> torch.Tensor:
+        preds = self.fn(td)
         if preds.shape[-1] != self.num_atoms or preds.dtype != torch.bool:
             raise ValueError(f"grounding_fn returned {tuple(preds.shape)} {preds.dtype}; "
                              f"expected bool [..., {self.num_atoms}]")
-        td.set(self.out_key, preds)
-        return td
+        return preds
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        return self._ground(next_tensordict)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._ground(tensordict_reset)
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        B = observation_spec.shape
-        observation_spec[self.out_key] = Categorical(2, (*B, self.num_atoms), dtype=torch.bool,
-                                                     device=observation_spec.device)
-        return observation_spec
+    def _spec(self, batch_shape, device):
+        return Categorical(2, (*batch_shape, self.num_atoms), dtype=torch.bool, device=device)
 
 
 class OperatorRewards(Transform):
@@ -171,29 +189,17 @@ class Schedule(Transform):
         return observation_spec
 
 
-class OperatorObservation(Transform):
+class OperatorObservation(_ComputedKey):
     """Policy input relative to the current binding: ``observation_fn(td) -> [B, dim]`` written to
     ``operator_obs`` after the scheduler has chosen (so it describes the operator about to act)."""
 
     def __init__(self, observation_fn: Callable[[TensorDictBase], torch.Tensor], dim: int,
                  out_key: str = "operator_obs"):
-        super().__init__(in_keys=[], out_keys=[out_key])
-        self.observation_fn, self.dim, self.out_key = observation_fn, int(dim), out_key
+        super().__init__(observation_fn, out_key)
+        self.dim = int(dim)
 
-    def _write(self, td: TensorDictBase) -> TensorDictBase:
-        td.set(self.out_key, self.observation_fn(td))
-        return td
-
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        return self._write(next_tensordict)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._write(tensordict_reset)
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        observation_spec[self.out_key] = Unbounded((*observation_spec.shape, self.dim),
-                                                   device=observation_spec.device)
-        return observation_spec
+    def _spec(self, batch_shape, device):
+        return Unbounded((*batch_shape, self.dim), device=device)
 
 
 def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,
