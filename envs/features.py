@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from envs.grounding import CubeBinding, thing_pos
+from envs.grounding import CubeBinding, rest_point
 from envs.tray import CUBE_HALF
 
 OPERATOR_OBS_DIM = 31
@@ -27,8 +27,7 @@ class CubeOperatorObservation:
         rows = torch.arange(B, device=blk.device)
         blk_i = blk.clamp(min=0)
         cube = s["cube_pos"][rows, blk_i]
-        goal = thing_pos(s)[rows, tgt.clamp(min=0)]
-        goal[:, 2] += 2 * CUBE_HALF * (tgt < N)
+        goal = rest_point(s, tgt)
         has_tgt = (tgt >= 0).float().unsqueeze(-1)
         return torch.cat([
             s["tcp_pos"], s["tcp_vel"], s["finger_open"], torch.tanh(s["finger_force"] / 10),

@@ -29,6 +29,16 @@ def thing_pos(state) -> torch.Tensor:
     return torch.cat([state["cube_pos"], slots], dim=1)
 
 
+def rest_point(state, thing: torch.Tensor) -> torch.Tensor:
+    """Where a cube bound to ``thing`` (env thing index per env, [B]; -1 unbound) comes to rest,
+    [B, 3]: on top of a target cube, or seated in a target slot."""
+    N = state["cube_pos"].shape[1]
+    rows = torch.arange(thing.shape[0], device=thing.device)
+    rest = thing_pos(state)[rows, thing.clamp(min=0)]
+    rest[:, 2] += 2 * CUBE_HALF * (thing < N)
+    return rest
+
+
 def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     """All state variables, indexed [B, *args] with gripper, block and thing axes."""
     tcp, cube = state["tcp_pos"], state["cube_pos"]

@@ -12,7 +12,7 @@ import torch
 from tensordict import TensorDictBase
 
 from envs import constants as C
-from envs.grounding import CubeBinding, thing_pos
+from envs.grounding import CubeBinding, rest_point
 from envs.tray import CUBE_HALF, WORKSPACE_HIGH, WORKSPACE_LOW
 
 SPARSE = 1.5            # value of a sparse element inside its threshold (authors' code)
@@ -62,9 +62,7 @@ class CubeRewards:
         per_cube = torch.cat([s["cube_pos"], s["cube_linvel"], s["cube_acc"]], -1)[rows, blk]
         cube, linvel, acc_vec = per_cube[:, :3], per_cube[:, 3:6], per_cube[:, 6:]
         h = cube[:, 2] - CUBE_HALF
-        # where the block should end: on top of a target cube, or seated in a target slot
-        goal = thing_pos(s)[rows, tgt.clamp(min=0)]
-        goal[:, 2] += 2 * CUBE_HALF * onto_cube
+        goal = rest_point(s, tgt)
         grip, a_xyz = a[:, 3], a[:, :3]
         d_ee, speed, acc, d_goal, a_norm, tcp_speed = torch.stack(
             [cube - s["tcp_pos"], linvel, acc_vec, cube - goal, a_xyz, s["tcp_vel"]], 1).norm(dim=-1).unbind(1)

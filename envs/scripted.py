@@ -12,7 +12,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from envs.controller import ClampedEEPosControllerConfig
-from envs.grounding import CubeBinding, thing_pos
+from envs.grounding import CubeBinding, rest_point
 from envs.tray import CHAMFER, CUBE_HALF, EE_STEP, SLOT_DEPTH, WORKSPACE_LOW
 
 OPEN, CLOSE = 1.0, -1.0          # ManiSkill's gripper convention
@@ -46,27 +46,20 @@ class ScriptedOperators(TensorDictModuleBase):
         s = td["state"]
         blk, tgt = self.binding(td["binding"])
         op = td["operator"].reshape(-1)
-        B, N = s["cube_pos"].shape[:2]
+        B = s["cube_pos"].shape[0]
         rows = torch.arange(B, device=op.device)
         tcp, cube = s["tcp_pos"], s["cube_pos"][rows, blk.clamp(min=0)]
-        things = thing_pos(s)
-        target = things[rows, tgt.clamp(min=0)]
-        onto_cube = (tgt < N).unsqueeze(-1)
-        rest = target + onto_cube * torch.tensor([0.0, 0.0, 2 * CUBE_HALF], device=op.device)  # cube centre when placed
+        rest = rest_point(s, tgt)                              # cube centre once placed
         offset = tcp - cube                                   # keep the grasp offset while carrying
         fingers_opening = s["finger_open"].mean(-1) > 0.6
         xyz = torch.zeros(B, 3, device=op.device)
         grip = torch.full((B,), OPEN, device=op.device)
 
-        def hold(mask):
-            xyz[mask] = 0.0
-
         for k, name in enumerate(self.operators):
             m = op == k
             if not m.any():
                 continue
-            if name in ("open", "close"):
-                hold(m)
+            if name in ("open", "close"):                     # hold still (xyz stays 0)
                 grip[m] = OPEN if name == "open" else CLOSE
             elif name == "reach":
                 xy_err = (cube - tcp)[:, :2].norm(dim=-1)
@@ -92,7 +85,6 @@ class ScriptedOperators(TensorDictModuleBase):
                     place_xyz, place_grip = self._press(tcp, cube, rest, s["finger_open"], held,
                                                         place_xyz, place_grip)
                 xyz[m], grip[m] = place_xyz[m], place_grip[m]
-        xyz = torch.where((op < 0).unsqueeze(-1), torch.zeros_like(xyz), xyz)
         td.set("action", torch.cat([xyz, grip.unsqueeze(-1)], -1))
         return td
 
