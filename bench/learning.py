@@ -24,8 +24,8 @@ from trainers.evaluate import load_actor
 from trainers.policy import operator_policy
 from trainers.train import train
 
-DEFAULTS = ["task=stack", "scheduler=planner", "learner.hidden=128", "learner.batch_size=128",
-            "learner.utd=0.5", "collector.warmup_frames=5000", "collector.frames_per_batch=500",
+DEFAULTS = ["task=stack", "scheduler=planner", "learner.hidden=128", "learner.batch_size=256",
+            "learner.lr=1e-3", "learner.utd=1.5", "collector.warmup_frames=5000", "collector.frames_per_batch=500",
             "eval.every_frames=1000000", "checkpoint.every_frames=10000", "logging.wandb_mode=offline"]
 
 

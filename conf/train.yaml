@@ -6,7 +6,8 @@ defaults:
   - operators: paper
   - _self_
 
-algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task reward
+algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task
+                        # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations)
 seed: 0
 resume: null            # a run directory: continue it from its last checkpoint, same config
 
@@ -22,8 +23,12 @@ learner:
   utd: 1.0              # gradient updates per env frame
 
 collector:
-  kind: single          # single | multisync (env processes)
-  workers: 2            # multisync only
+  kind: single          # single | multisync (env processes) | ray (Ray actors, one machine or a cluster)
+  workers: 2            # multisync and ray
+  ray_init:             # ray only: arguments of ray.init (null: Ray's default)
+    address: null       # auto: join a running cluster; null: start one on this machine
+    num_cpus: null
+    include_dashboard: false
   frames: 200000
   frames_per_batch: 200
   warmup_frames: 10000  # random actions first

@@ -20,6 +20,12 @@ def conf_path(path: str) -> Path:
     return p if p.is_absolute() else CONF_DIR / p
 
 
+def planner_config():
+    """The paper's scheduler config: chained evaluation always runs with it."""
+    from omegaconf import OmegaConf
+    return OmegaConf.load(CONF_DIR / "scheduler" / "planner.yaml")
+
+
 def load_task(task_cfg) -> SymbolicTask:
     return SymbolicTask.load(conf_path(task_cfg.domain), conf_path(task_cfg.problem))
 

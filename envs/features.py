@@ -6,33 +6,42 @@ import torch
 from tensordict import TensorDictBase
 
 from envs.grounding import CubeBinding, rest_point
-from envs.tray import CUBE_HALF
+from envs.tray import CUBE_HALF, WORKSPACE_HIGH, WORKSPACE_LOW
 
 OPERATOR_OBS_DIM = 31
+# Features are scaled to order one: the networks read 1 cm as 0.1 rather than 0.01, which is what
+# lets a reach head learn centimetre precision within a few tens of thousands of frames.
+POSITION_SCALE = 10.0       # 1 / m: relative positions in decimetres
+VELOCITY_SCALE = 5.0        # s / m: the controller's top speed (1 cm per 50 ms step) reads 1
+ANGULAR_SCALE = 0.2         # s / rad
 
 
 class CubeOperatorObservation:
-    """``td -> [B, 31]``: TCP position and velocity, finger openings, wrist force (tanh), last
-    gripper action; the bound cube relative to the TCP, its orientation, velocities and height;
-    its goal (on the target cube, or seated in the target slot) relative to the cube, whether the
-    target is a slot, whether there is a target."""
+    """``td -> [B, 31]``: TCP position in the workspace (-1..1) and velocity, finger openings,
+    wrist force (tanh), last gripper action; the bound cube relative to the TCP, its orientation,
+    velocities and height; its goal (on the target cube, or seated in the target slot) relative
+    to the cube, whether the target is a slot, whether there is a target."""
 
     def __init__(self, task, num_cubes: int):
         self.binding = CubeBinding(task, num_cubes)
+        lo, hi = torch.tensor(WORKSPACE_LOW), torch.tensor(WORKSPACE_HIGH)
+        self.centre, self.half = (hi + lo) / 2, (hi - lo) / 2
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         s = td["state"]
         blk, tgt = self.binding(td["binding"])
         B, N = s["cube_pos"].shape[:2]
-        rows = torch.arange(B, device=blk.device)
+        dev = blk.device
+        rows = torch.arange(B, device=dev)
         blk_i = blk.clamp(min=0)
         cube = s["cube_pos"][rows, blk_i]
         goal = rest_point(s, tgt)
         has_tgt = (tgt >= 0).float().unsqueeze(-1)
         return torch.cat([
-            s["tcp_pos"], s["tcp_vel"], s["finger_open"], torch.tanh(s["finger_force"] / 10),
-            s["last_gripper_action"],
-            cube - s["tcp_pos"], s["cube_quat"][rows, blk_i], s["cube_linvel"][rows, blk_i],
-            s["cube_angvel"][rows, blk_i], (cube[:, 2:3] - CUBE_HALF),
-            (goal - cube) * has_tgt, (tgt >= N).float().unsqueeze(-1), has_tgt,
+            (s["tcp_pos"] - self.centre.to(dev)) / self.half.to(dev), VELOCITY_SCALE * s["tcp_vel"],
+            s["finger_open"], torch.tanh(s["finger_force"] / 10), s["last_gripper_action"],
+            POSITION_SCALE * (cube - s["tcp_pos"]), s["cube_quat"][rows, blk_i],
+            VELOCITY_SCALE * s["cube_linvel"][rows, blk_i], ANGULAR_SCALE * s["cube_angvel"][rows, blk_i],
+            POSITION_SCALE * (cube[:, 2:3] - CUBE_HALF),
+            POSITION_SCALE * (goal - cube) * has_tgt, (tgt >= N).float().unsqueeze(-1), has_tgt,
         ], -1)

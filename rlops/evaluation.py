@@ -4,14 +4,7 @@ from __future__ import annotations
 import torch
 
 from rlops.schedulers import FixedScheduler
-from rlops.transforms import Schedule
-
-
-def _schedule(env) -> Schedule:
-    for t in env.transform:
-        if isinstance(t, Schedule):
-            return t
-    raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
+from rlops.transforms import schedule_of
 
 
 @torch.no_grad()
@@ -21,7 +14,7 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
     an applicable variant; True if its success test holds (for its hold time) within its time-out,
     None if neither happened. ``settle`` skips states where the preconditions hold only for an
     instant (the gripper commanded closed, its fingers still open)."""
-    schedule = _schedule(env)
+    schedule = schedule_of(env)
     scheduler = schedule.scheduler
     task = scheduler.task
     td = env.reset()

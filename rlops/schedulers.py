@@ -110,6 +110,17 @@ class Scheduler(TensorDictModuleBase):
         """New ground variant and its plan length (or -1) for each of these envs."""
         raise NotImplementedError
 
+    def end_episodes(self, memory: TensorDictBase) -> None:
+        """Called by ``Schedule`` with the memory of the envs whose episode has just ended (done);
+        schedulers that learn from whole episodes (``LearnedScheduler``) update here."""
+
+    def learned_state(self) -> dict:
+        """What the scheduler has learned, as tensors and plain values (kept in checkpoints)."""
+        return {}
+
+    def load_learned_state(self, state: dict) -> None:
+        """Restore ``learned_state()``."""
+
 
 def _applicable_or_any(task: SymbolicTask, preds, ops: torch.Tensor, generator) -> torch.Tensor:
     """For each env, a random ground variant of ``ops[i]``, preferring applicable ones."""
@@ -207,12 +218,118 @@ class FixedScheduler(Scheduler):
         return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
 
 
+class LearnedScheduler(Scheduler):
+    """SAC-Q (LfGP's learned scheduler): a Q-table over schedule prefixes, learned from the task's
+    own sparse reward (1 for every step the problem's goal holds).
+
+    An episode's choices form its schedule; choice j is drawn from a Boltzmann distribution over
+    ``Q[schedule[:j]]`` with temperature ``max(temperature * decay ** n, min_temperature)``, n the
+    episodes learned from so far. When an episode ends, each choice j < ``horizon`` moves its entry
+    toward the Monte-Carlo return G_j (undiscounted task reward from its slot to the episode's
+    end) at ``rate``. Choices past the horizon are uniform and their reward counts to the last
+    slot. The table lives in the scheduler, i.e. in the env: one per collector process, kept in
+    checkpoints through ``learned_state`` / ``load_learned_state``."""
+
+    MEMORY = ("sched_schedule", "sched_slot", "sched_returns")
+
+    def __init__(self, task: SymbolicTask, hold_steps, horizon: int = 8, rate: float = 0.6,
+                 temperature: float = 360.0, decay: float = 0.9995, min_temperature: float = 0.1, **kw):
+        super().__init__(task, hold_steps, **kw)
+        if horizon < 1 or not 0 < rate <= 1 or min_temperature <= 0:
+            raise ValueError(f"learned scheduler needs horizon >= 1, 0 < rate <= 1 and min_temperature > 0 "
+                             f"(got horizon={horizon}, rate={rate}, min_temperature={min_temperature})")
+        self.horizon, self.rate = int(horizon), float(rate)
+        self.temperature0, self.decay, self.min_temperature = float(temperature), float(decay), float(min_temperature)
+        self.table: dict[tuple[int, ...], torch.Tensor] = {}
+        self.episodes = 0
+        self.in_keys = [*self.in_keys, *self.MEMORY]
+        self.out_keys = [*self.out_keys, *self.MEMORY]
+
+    @property
+    def temperature(self) -> float:
+        return max(self.temperature0 * self.decay ** self.episodes, self.min_temperature)
+
+    def state_spec(self, batch_size) -> Composite:
+        spec = super().state_spec(batch_size)
+        H = self.horizon
+        spec["sched_schedule"] = Unbounded((*batch_size, H), dtype=torch.long)
+        spec["sched_slot"] = Unbounded((*batch_size, 1), dtype=torch.long)
+        spec["sched_returns"] = Unbounded((*batch_size, H))
+        return spec
+
+    def q_values(self, prefix: tuple[int, ...]) -> torch.Tensor:
+        return self.table.get(prefix, torch.zeros(len(self.task.operators)))
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        preds = td.get("predicates")
+        B, dev, H = preds.shape[0], preds.device, self.horizon
+        init = td.get("is_init", torch.ones(B, 1, dtype=torch.bool, device=dev)).reshape(B)
+        if "sched_schedule" not in td.keys():
+            init = torch.ones(B, dtype=torch.bool, device=dev)
+            schedule, slot, returns = (torch.full((B, H), -1, dtype=torch.long, device=dev),
+                                       torch.zeros(B, 1, dtype=torch.long, device=dev), torch.zeros(B, H, device=dev))
+        else:
+            schedule, slot, returns = (td.get(k).clone() for k in self.MEMORY)
+        schedule[init], slot[init], returns[init] = -1, 0, 0.0
+        running = (slot.reshape(B) - 1).clamp(min=0, max=H - 1)           # the slot this step's reward belongs to
+        reward = self.task.goal_reached(preds.cpu()).to(dev).float() * ~init
+        returns[torch.arange(B, device=dev), running] += reward
+        td.set("sched_schedule", schedule)
+        td.set("sched_slot", slot)
+        td = super().forward(td)
+        chosen = (td.get("sched_steps").reshape(B) == 0).nonzero().flatten()
+        for i in chosen.tolist():
+            j = int(slot[i])
+            if j < H:
+                schedule[i, j] = int(td.get("operator")[i])
+            slot[i] = j + 1
+        for k, v in zip(self.MEMORY, (schedule, slot, returns)):
+            td.set(k, v)
+        return td
+
+    def _choose(self, preds, td):
+        T, K = self.temperature, len(self.task.operators)
+        ops = []
+        for schedule, slot in zip(td.get("sched_schedule").tolist(), td.get("sched_slot").reshape(-1).tolist()):
+            q = self.q_values(tuple(schedule[:slot])) if slot < self.horizon else torch.zeros(K)
+            ops.append(int(torch.multinomial(torch.softmax(q / T, 0), 1, generator=self.generator)))
+        ops = torch.tensor(ops, dtype=torch.long)
+        return _applicable_or_any(self.task, preds, ops, self.generator), torch.full_like(ops, NO_PLAN).to(preds.device)
+
+    def end_episodes(self, memory: TensorDictBase) -> None:
+        for schedule, slot, returns in zip(*(memory.get(k).cpu() for k in self.MEMORY)):
+            n = min(int(slot), self.horizon)
+            if n == 0:
+                continue
+            G = returns[:n].flip(0).cumsum(0).flip(0)                       # return from each slot on
+            for j in range(n):
+                prefix, a = tuple(schedule[:j].tolist()), int(schedule[j])
+                q = self.q_values(prefix).clone()
+                q[a] += self.rate * (float(G[j]) - q[a])
+                self.table[prefix] = q
+            self.episodes += 1
+
+    def learned_state(self) -> dict:
+        H = self.horizon
+        prefixes = torch.full((len(self.table), H), -1, dtype=torch.long)
+        for r, p in enumerate(self.table):
+            prefixes[r, :len(p)] = torch.tensor(p, dtype=torch.long)
+        q = torch.stack(list(self.table.values())) if self.table else torch.zeros(0, len(self.task.operators))
+        lengths = torch.tensor([len(p) for p in self.table], dtype=torch.long)
+        return {"prefixes": prefixes, "lengths": lengths, "q": q, "episodes": self.episodes}
+
+    def load_learned_state(self, state: dict) -> None:
+        self.table = {tuple(p[:n].tolist()): q.clone()
+                      for p, n, q in zip(state["prefixes"], state["lengths"].tolist(), state["q"])}
+        self.episodes = int(state["episodes"])
+
+
 SCHEDULERS = {"planner": PlannerScheduler, "uniform": UniformScheduler, "weighted": WeightedScheduler,
-              "fixed": FixedScheduler}
+              "learned": LearnedScheduler, "fixed": FixedScheduler}
 
 
 def make_scheduler(name: str, task: SymbolicTask, hold_steps, timeout: int = 45, seed: int = 0, **options):
-    """Scheduler by config name (``scheduler=planner|uniform|weighted|fixed``)."""
+    """Scheduler by config name (``scheduler=planner|uniform|weighted|learned|fixed``)."""
     if name not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {name!r}; choose one of: {', '.join(SCHEDULERS)}")
     timeout = timeout if isinstance(timeout, int) else dict(timeout)

@@ -160,6 +160,9 @@ class Schedule(Transform):
         preds = next_tensordict.get("predicates")
         out = self._run(preds, tensordict, torch.zeros(preds.shape[:-1], dtype=torch.bool, device=preds.device))
         next_tensordict.update(out.select(*self.scheduler.out_keys))
+        done = next_tensordict.get("done", None)
+        if done is not None and done.any():    # finished episodes, for schedulers that learn from them
+            self.scheduler.end_episodes(out.select(*self.scheduler.out_keys[2:])[done.reshape(preds.shape[:-1])])
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -200,6 +203,17 @@ class OperatorObservation(_ComputedKey):
 
     def _spec(self, batch_shape, device):
         return Unbounded((*batch_shape, self.dim), device=device)
+
+
+def schedule_of(env: TransformedEnv) -> Schedule:
+    """The ``Schedule`` transform of an operator env (to swap or inspect its scheduler), also
+    under further transforms (a collector may wrap the env)."""
+    while isinstance(env, TransformedEnv):
+        for t in env.transform:
+            if isinstance(t, Schedule):
+                return t
+        env = env.base_env
+    raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
 
 
 def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,

@@ -104,7 +104,7 @@ def test_equals_k_torchrl_sac_losses(fixed_noise):
         td["next", "done"] = td["next", "terminated"]
         ref = loss(td)
         for name in ("actor", "qvalue", "alpha"):
-            assert torch.allclose(out[f"loss_{name}_per_operator"][k], ref[f"loss_{name}"], atol=1e-5), (name, k)
+            assert torch.allclose(out["per_operator", f"loss_{name}"][k], ref[f"loss_{name}"], atol=1e-5), (name, k)
         ref_total = ref_total + ref["loss_actor"] + ref["loss_qvalue"] + ref["loss_alpha"]
     ref_total.backward()
     assert torch.allclose(total, ref_total, atol=1e-5)

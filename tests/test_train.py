@@ -109,9 +109,44 @@ def test_flat_sac_baseline_trains_on_the_task_reward(tmp_path):
     assert "alpha/task" in {m for _, m, _ in metrics(run_dir)}
 
 
-def test_unbuilt_algorithm_is_named(tmp_path):
-    out = subprocess.run(train_cmd(tmp_path, "algo=bc"), capture_output=True, text=True, timeout=300)
-    assert out.returncode != 0 and "algo='bc' is not built yet" in out.stderr
+def test_behaviour_cloning_learns_the_scripted_operators(tmp_path):
+    run_dir = tmp_path / "bc"
+    out = subprocess.run(train_cmd(run_dir, "algo=bc", "collector.frames=400", "learner.utd=0.5",
+                                   "eval.every_frames=400"), capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    rows = metrics(run_dir)
+    nll = [v for _, m, v in rows if m == "loss/loss_actor"]
+    assert len(nll) == 4 and nll[-1] < nll[0] - 1.0              # the demonstrations' likelihood rises
+    ran = {m.split("/")[1] for _, m, v in rows if m.startswith("samples/") and v > 0}
+    assert {"reach", "close", "lift"} <= ran                      # heads learn from their own operator's frames
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    assert state["models"]["actor"]["head2.weight"].shape[0] == 7 and "critic" not in state["optim"]
+
+
+def test_learned_scheduler_run_keeps_its_table_in_the_checkpoint(tmp_path):
+    run_dir = tmp_path / "sacq"
+    out = subprocess.run(train_cmd(run_dir, "scheduler=learned", "task.episode_steps=100", "collector.frames=300",
+                                   "eval.every_frames=100000"), capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    table = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["scheduler"]
+    assert table["episodes"] == 3 and table["q"].shape[1] == 7 and len(table["prefixes"]) >= 1
+    refused = subprocess.run(train_cmd(tmp_path / "multi", "scheduler=learned", "collector.kind=multisync"),
+                             capture_output=True, text=True, timeout=300)
+    assert refused.returncode != 0 and "needs collector.kind=single" in refused.stderr
+
+
+def test_ray_collector_trains_locally(tmp_path):
+    run_dir = tmp_path / "ray"
+    out = subprocess.run(train_cmd(run_dir, "collector.kind=ray", "collector.workers=1", "collector.frames=300",
+                                   "eval.every_frames=100000", "collector.ray_init.num_cpus=2"),
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["frames"] == 300
+
+
+def test_unknown_algorithm_is_named(tmp_path):
+    out = subprocess.run(train_cmd(tmp_path, "algo=dqn"), capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0 and "algo='dqn' is unknown; choose one of sacx, sac, bc" in out.stderr
 
 
 def test_runs_notebook_plots_the_short_run(short_run, monkeypatch):

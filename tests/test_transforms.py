@@ -72,3 +72,45 @@ def test_weighted_scheduler_prefers_its_main_operator():
     assert 0.85 < share < 0.95
     with pytest.raises(ValueError, match="main_prob"):
         make_scheduler("weighted", task, {"approach": 1, "switch": 1}, main="switch", main_prob=1.5)
+
+
+def test_learned_scheduler_monte_carlo_update():
+    from rlops.examples.lamp_world import HERE
+    from rlops.schedulers import LearnedScheduler
+    from rlops.symbolic import SymbolicTask
+    from tensordict import TensorDict
+    task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
+    sched = LearnedScheduler(task, {"approach": 1, "switch": 1}, horizon=3, rate=0.5, temperature=10.0,
+                             decay=0.5, min_temperature=0.1)
+    # one finished episode: approach, switch, approach (reward 0, 1, 3 in those slots), a 4th choice past the horizon
+    memory = TensorDict({"sched_schedule": torch.tensor([[0, 1, 0]]), "sched_slot": torch.tensor([[4]]),
+                         "sched_returns": torch.tensor([[0.0, 1.0, 3.0]])}, [1])
+    sched.end_episodes(memory)
+    assert torch.allclose(sched.q_values(()), torch.tensor([2.0, 0.0]))          # 0.5 * G_0 = 0.5 * 4
+    assert torch.allclose(sched.q_values((0,)), torch.tensor([0.0, 2.0]))        # 0.5 * G_1 = 0.5 * 4
+    assert torch.allclose(sched.q_values((0, 1)), torch.tensor([1.5, 0.0]))      # 0.5 * G_2 = 0.5 * 3
+    assert sched.episodes == 1 and sched.temperature == 5.0
+    sched.end_episodes(memory)
+    assert torch.allclose(sched.q_values(()), torch.tensor([3.0, 0.0]))          # 2 + 0.5 * (4 - 2)
+    restored = LearnedScheduler(task, {"approach": 1, "switch": 1}, horizon=3)
+    restored.load_learned_state(sched.learned_state())
+    assert restored.table.keys() == sched.table.keys() and restored.episodes == 2
+    assert all(torch.equal(restored.table[k], sched.table[k]) for k in sched.table)
+    # cold: the greedy choice of the table's best operator
+    sched.episodes = 100
+    preds = torch.zeros(200, len(task.atoms), dtype=torch.bool)
+    td = TensorDict({"sched_schedule": torch.full((200, 3), -1), "sched_slot": torch.zeros(200, 1, dtype=torch.long)}, [200])
+    variant, _ = sched._choose(preds, td)
+    assert (task.variant_op[variant] == 0).all()
+
+
+def test_learned_scheduler_learns_from_the_env_episodes():
+    from rlops.transforms import Schedule
+    env, task = operator_lamp_world(num_envs=4, scheduler="learned")
+    sched = next(t for t in env.transform if isinstance(t, Schedule)).scheduler
+    rollout = env.rollout(200, lamp_policy, break_when_any_done=False)
+    episodes = int(rollout["next", "done"].sum())
+    assert episodes > 0 and sched.episodes == episodes
+    wins = int(rollout["next", "terminated"].sum())
+    assert wins > 0 and sched.q_values(()).max() > 0                 # the goal's reward reached the table
+    assert (rollout["sched_slot"] >= 1).all() and (rollout["sched_schedule"][..., 0] >= 0).all()

@@ -16,7 +16,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from envs.factory import CONF_DIR, make_env
+from envs.factory import CONF_DIR, make_env, planner_config
 from rlops.evaluation import single_operator_trial
 from trainers import checkpoint as ckpt
 from trainers.networks import MultiHeadActor
@@ -66,8 +66,7 @@ def main(cfg: DictConfig) -> float:
     train_cfg = OmegaConf.create(state["config"])
     task_cfg = OmegaConf.load(CONF_DIR / f"task/{cfg.task}.yaml") if cfg.task else train_cfg.task
     env_cfg = OmegaConf.merge(train_cfg.env, {"num_envs": 1, "render": bool(cfg.video)})
-    sched = OmegaConf.load(CONF_DIR / "scheduler/planner.yaml")
-    env, task = make_env(task_cfg, env_cfg, sched, train_cfg.operators, seed=cfg.seed)
+    env, task = make_env(task_cfg, env_cfg, planner_config(), train_cfg.operators, seed=cfg.seed)
     actor = load_actor(state, train_cfg)
     flat = train_cfg.algo == "sac"                  # one head, no operators to evaluate alone
     if not flat and actor.num_operators != len(task.operators):

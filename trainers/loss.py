@@ -7,6 +7,9 @@ Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_functio
 ``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
 summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
+
+Both losses here return the scalar terms to minimise as ``loss_*`` (their sum is the update, as in
+TorchRL) and ``per_operator``: diagnostics ``[K]`` in the domain's operator order.
 """
 from __future__ import annotations
 
@@ -56,15 +59,38 @@ class MultiOperatorSACLoss(LossModule):
         q_new = functional_call(self.critic, detached, (obs, new_action)).min(0).values
         loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
         loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
-        return TensorDict({
-            "loss_actor": loss_actor.sum(), "loss_qvalue": loss_qvalue.sum(), "loss_alpha": loss_alpha.sum(),
-            "loss_actor_per_operator": loss_actor.detach(), "loss_qvalue_per_operator": loss_qvalue.detach(),
-            "loss_alpha_per_operator": loss_alpha.detach(), "alpha": alpha,
-            "entropy": -log_prob.detach().mean(0), "q_mean": q.detach().mean((0, 1)),
-        }, batch_size=[])
+        per_operator = {"loss_actor": loss_actor.detach(), "loss_qvalue": loss_qvalue.detach(),
+                        "loss_alpha": loss_alpha.detach(), "alpha": alpha,
+                        "entropy": -log_prob.detach().mean(0), "q": q.detach().mean((0, 1))}
+        return TensorDict({"loss_actor": loss_actor.sum(), "loss_qvalue": loss_qvalue.sum(),
+                           "loss_alpha": loss_alpha.sum(), "per_operator": per_operator}, batch_size=[])
 
     @torch.no_grad()
     def update_target(self, tau: float):
         """Soft update of the target critic: theta' <- (1 - tau) theta' + tau theta."""
         for p_t, p in zip(self.target_critic.parameters(), self.critic.parameters()):
             p_t.lerp_(p, tau)
+
+
+class OperatorBCLoss(LossModule):
+    """Behaviour cloning per operator: each head maximises the likelihood of the demonstrated
+    actions of the transitions its operator was scheduled for (one batched pass over all heads,
+    then the scheduled head's log-likelihood gathered per transition). Demonstrated actions are
+    pulled inside (-1, 1) by ``margin`` so the tanh-Gaussian log-likelihood stays finite at the
+    gripper's +-1 commands."""
+
+    def __init__(self, actor: MultiHeadActor, *, observation_key: str = "operator_obs", margin: float = 1e-3):
+        super().__init__()
+        self.actor, self.observation_key, self.margin = actor, observation_key, float(margin)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        loc, scale = self.actor(td[self.observation_key])                              # [B, K, A]
+        K = self.actor.num_operators
+        op = td["operator"].reshape(-1).clamp(max=K - 1)
+        rows = torch.arange(op.shape[0], device=op.device)
+        target = td["action"].clamp(-1 + self.margin, 1 - self.margin)
+        log_prob = TanhNormal(loc[rows, op], scale[rows, op], low=-1.0, high=1.0).log_prob(target)   # [B]
+        counts = torch.bincount(op, minlength=K).float()
+        per_operator = torch.zeros(K, device=op.device).index_add(0, op, -log_prob.detach()) / counts.clamp(min=1)
+        return TensorDict({"loss_actor": -log_prob.mean(),
+                           "per_operator": {"loss_actor": per_operator, "samples": counts}}, batch_size=[])

@@ -3,12 +3,16 @@
     python -m trainers.train task=stack scheduler=planner seed=0 collector.frames=200000
     python -m trainers.train resume=<run_dir>            # continue a run from its last checkpoint
 
-One loop, CleanRL style: a TorchRL collector runs the operator env (scheduler inside) with the
-scheduled operator's head acting; every frame goes into a replay buffer holding all K operator
-rewards; after the random warm-up, ``learner.utd`` updates per frame of the multi-operator SAC
-loss; evaluation (chained and per operator, deterministic, fixed seeds) and checkpoints every N
-frames; wandb (offline by default) and CSV logs next to the resolved config, git revision and seed.
-Last line printed: ``run_dir=<path>``.
+One loop, CleanRL style: a TorchRL collector (one process, several, or Ray actors) runs the
+operator env (scheduler inside) with the scheduled operator's head acting; every frame goes into
+a replay buffer holding all K operator rewards; after the random warm-up, ``learner.utd`` updates
+per frame; evaluation (chained with the planner and per operator, deterministic, fixed seeds) and
+checkpoints every N frames; wandb (offline by default) and CSV logs next to the resolved config,
+git revision and seed. Last line printed: ``run_dir=<path>``.
+
+Algorithms (``algo=``): ``sacx``, one head per operator, each on its own reward (multi-operator
+SAC); ``sac``, flat SAC, one head on the task's own sparse reward; ``bc``, behaviour cloning: the
+collector runs the scripted operators and each head learns its operator's demonstrated actions.
 """
 from __future__ import annotations
 
@@ -27,20 +31,67 @@ from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
-from envs.factory import CONF_DIR, make_env
+from envs.factory import CONF_DIR, make_env, planner_config
+from envs.scripted import ScriptedOperators
 from rlops.stats import OperatorStats
+from rlops.transforms import schedule_of
 from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy
-from trainers.loss import MultiOperatorSACLoss
+from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
 from trainers.networks import MultiHeadActor, MultiHeadCritic
 from trainers.policy import operator_policy
 
-ALGOS = ("sacx", "sac")     # sac: flat SAC, one head on the task's own (sparse) reward
+ALGOS = ("sacx", "sac", "bc")
+COLLECTORS = ("single", "multisync", "ray")
 
 
-def env_factory(cfg, num_envs: int = 1, seed: int = 0):
+def env_factory(cfg, num_envs: int = 1, seed: int = 0, scheduler_cfg=None):
     env_cfg = OmegaConf.merge(cfg.env, {"num_envs": num_envs})
-    return make_env(cfg.task, env_cfg, cfg.scheduler, cfg.operators, seed=seed)[0]
+    return make_env(cfg.task, env_cfg, scheduler_cfg or cfg.scheduler, cfg.operators, seed=seed)[0]
+
+
+def check_config(cfg):
+    """Refuse, before anything is built, what this trainer cannot run."""
+    if cfg.algo not in ALGOS:
+        raise ValueError(f"algo={cfg.algo!r} is unknown; choose one of {', '.join(ALGOS)}")
+    if cfg.collector.kind not in COLLECTORS:
+        raise ValueError(f"collector.kind={cfg.collector.kind!r} is unknown; choose one of {', '.join(COLLECTORS)}")
+    if cfg.scheduler.name == "learned" and cfg.collector.kind != "single":
+        raise ValueError("scheduler=learned keeps its Q-table in the env, so it needs collector.kind=single "
+                         f"(got collector.kind={cfg.collector.kind})")
+
+
+def make_collector(cfg, policy, frames: int, remaining: int):
+    """The configured TorchRL collector, its envs seeded by the frame count it starts from."""
+    C = cfg.collector
+    make = partial(env_factory, cfg, 1, cfg.seed + frames)
+    warmup = 0 if cfg.algo == "bc" else max(C.warmup_frames - frames, 0)   # bc collects demonstrations only
+    kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
+                  init_random_frames=warmup)
+    if C.kind == "multisync":
+        return MultiSyncCollector([make] * C.workers, policy, **kwargs)
+    if C.kind == "ray":
+        from torchrl.collectors.distributed import RayCollector
+        return RayCollector([make], policy, num_collectors=C.workers, sync=True, collector_class=Collector,
+                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config={k: v for k, v in C.ray_init.items() if v is not None},
+                            **kwargs)
+    return Collector(make, policy, **kwargs)
+
+
+def make_learner(cfg, obs_dim: int, act_dim: int, num_operators: int):
+    """Actor, loss and optimisers of the configured algorithm."""
+    L = cfg.learner
+    K = num_operators if cfg.algo != "sac" else 1
+    actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation)
+    if cfg.algo == "bc":
+        loss = OperatorBCLoss(actor)
+        return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr)}
+    critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation)
+    loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
+                                reward_key="reward" if cfg.algo == "sacx" else "task_reward")
+    return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr),
+                         "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
+                         "alpha": torch.optim.Adam([loss.log_alpha], lr=L.lr)}
 
 
 def git_revision() -> str:
@@ -81,8 +132,7 @@ class Logger:
 
 
 def train(cfg: DictConfig, run_dir: Path) -> Path:
-    if cfg.algo not in ALGOS:
-        raise ValueError(f"algo={cfg.algo!r} is not built yet; choose one of {', '.join(ALGOS)}")
+    check_config(cfg)
     state = ckpt.load(run_dir, cfg) if cfg.resume else None
     run_dir.mkdir(parents=True, exist_ok=True)
     if state is None:      # a resumed run keeps its files: its config was checked to be the same
@@ -91,17 +141,11 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     torch.manual_seed(cfg.seed)
 
     probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
-    K = len(task.operators) if cfg.algo == "sacx" else 1
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
     L = cfg.learner
-    actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation)
-    critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation)
-    loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                reward_key="reward" if cfg.algo == "sacx" else "task_reward")
-    optim = {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr),
-             "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
-             "alpha": torch.optim.Adam([loss.log_alpha], lr=L.lr)}
+    actor, loss, optim = make_learner(cfg, obs_dim, act_dim, len(task.operators))
+    params = [p for group in optim.values() for g in group.param_groups for p in g["params"]]
     policy = operator_policy(actor)
     storage = (LazyMemmapStorage(cfg.buffer.size, scratch_dir=run_dir / "buffer") if cfg.buffer.storage == "memmap"
                else LazyTensorStorage(cfg.buffer.size))
@@ -120,28 +164,33 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
 
     C = cfg.collector
     remaining = max(C.frames - frames, 0)
-    make = partial(env_factory, cfg, 1, cfg.seed + frames)
-    kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
-                  init_random_frames=max(C.warmup_frames - frames, 0))
-    collector = (MultiSyncCollector([make] * C.workers, policy, **kwargs) if C.kind == "multisync"
-                 else Collector(make, policy, **kwargs))
+    acting = ScriptedOperators(task, cfg.task.num_cubes) if cfg.algo == "bc" else policy
+    learning_starts = L.batch_size if cfg.algo == "bc" else C.warmup_frames
+    collector = make_collector(cfg, acting, frames, remaining)
+    scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
+    if state is not None and scheduler is not None:
+        scheduler.load_learned_state(state.get("scheduler", {}))
     stats = OperatorStats(task.operators)
+    heads = task.operators if cfg.algo != "sac" else ("task",)
     next_eval = (frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
     next_ckpt = (frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
-    eval_env = env_factory(cfg, seed=cfg.eval.seed)
-    bar = tqdm(total=C.frames, initial=frames, desc=f"{cfg.task.name} {cfg.scheduler.name}", unit="frame")
+    eval_env = env_factory(cfg, seed=cfg.eval.seed, scheduler_cfg=planner_config())   # chained = with the planner
+    bar = tqdm(total=C.frames, initial=frames, desc=f"{cfg.task.name} {cfg.scheduler.name} {cfg.algo}", unit="frame")
     latest, t0 = {}, time.time()
 
     def checkpoint():
         state = {"config": ckpt.comparable(cfg), "frames": frames, "updates": updates, "wandb_id": logger.id,
                  "models": {"loss": loss.state_dict(), "actor": actor.state_dict()},
                  "optim": {k: o.state_dict() for k, o in optim.items()}, "rng": ckpt.rng_state()}
+        if scheduler is not None:
+            state["scheduler"] = scheduler.learned_state()
         if cfg.checkpoint.replay_buffer and len(buffer):
             state["buffer"], state["buffer_size"] = buffer[: len(buffer)].to_dict(), len(buffer)
         ckpt.save(run_dir, state)
 
     for batch in collector if remaining > 0 else []:
-        for t in range(batch.shape[-1]):               # batch is [envs, time]
+        batch = batch.reshape(-1, batch.shape[-1])    # [envs, time] (Ray adds a leading collector dim)
+        for t in range(batch.shape[-1]):
             step = batch[..., t]
             stats.update(step["operator"], step["sched_steps"] == 0, step["next", "operator_success"])
         batch = batch.reshape(-1)
@@ -149,23 +198,23 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         frames += n
         buffer.extend(batch)
         row = {}
-        if frames >= C.warmup_frames:
+        if frames >= learning_starts:
             for _ in range(max(int(n * L.utd), 1)):
                 out = loss(buffer.sample())
                 for opt in optim.values():
                     opt.zero_grad()
-                (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
-                torch.nn.utils.clip_grad_norm_(list(actor.parameters()) + list(critic.parameters()), L.grad_clip)
+                sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+                torch.nn.utils.clip_grad_norm_(params, L.grad_clip)
                 for opt in optim.values():
                     opt.step()
-                loss.update_target(L.tau)
+                if hasattr(loss, "update_target"):
+                    loss.update_target(L.tau)
                 updates += 1
-            row.update({f"loss/{k}": out[k].item() for k in ("loss_actor", "loss_qvalue", "loss_alpha")})
-            for k, name in enumerate(task.operators[:K] if K > 1 else ["task"]):
-                row[f"alpha/{name}"] = out["alpha"][k].item()
-                row[f"q/{name}"] = out["q_mean"][k].item()
-                row[f"entropy/{name}"] = out["entropy"][k].item()
-            collector.update_policy_weights_()
+            row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})
+            for key, values in out["per_operator"].items():
+                row.update({f"{key}/{name}": v for name, v in zip(heads, values.tolist())})
+            if acting is policy:
+                collector.update_policy_weights_()
         summary = stats.summary()
         for name, s in summary.items():
             if s["runs"]:
@@ -175,7 +224,7 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         row["frames_per_s"] = (frames - bar.n) / max(time.time() - t0, 1e-9)
         t0 = time.time()
         if frames >= next_eval:
-            trials = cfg.eval.operator_trials if K > 1 else 0     # flat SAC has no operator heads
+            trials = cfg.eval.operator_trials if cfg.algo != "sac" else 0     # flat SAC has no operator heads
             latest = evaluate_policy(eval_env, task, policy, cfg.eval.episodes, trials, cfg.eval.seed)
             row.update({f"eval/{k}": v for k, v in latest.items()})
             next_eval += cfg.eval.every_frames
