@@ -15,3 +15,4 @@ bench: setup   ## speed and success figures recorded in bench/RESULTS.md
 	$(PY) bench/env_throughput.py
 	$(PY) bench/planner_throughput.py
 	$(PY) bench/scripted_operators.py
+	$(PY) bench/update_throughput.py

@@ -21,6 +21,7 @@ learner:
   alpha_init: 0.2
   grad_clip: 10.0
   utd: 1.0              # gradient updates per env frame
+  n_step: 1             # n-step returns (1: the authors' one-step targets)
 
 collector:
   kind: single          # single | multisync (env processes) | ray (Ray actors, one machine or a cluster)

@@ -20,16 +20,25 @@ class CubeOperatorObservation:
     """``td -> [B, 31]``: TCP position in the workspace (-1..1) and velocity, finger openings,
     wrist force (tanh), last gripper action; the bound cube relative to the TCP, its orientation,
     velocities and height; its goal (on the target cube, or seated in the target slot) relative
-    to the cube, whether the target is a slot, whether there is a target."""
+    to the cube, whether the target is a slot, whether there is a target.
+
+    The goal is shown only to operators whose PDDL action has a target parameter (open, stack,
+    insert). The planner also binds a target to reach, lift and move (the scripted operators carry
+    toward it), but their rewards ignore it, and as an input it cost the learned reach head
+    precision (see docs/architecture.md)."""
 
     def __init__(self, task, num_cubes: int):
         self.binding = CubeBinding(task, num_cubes)
         lo, hi = torch.tensor(WORKSPACE_LOW), torch.tensor(WORKSPACE_HIGH)
         self.centre, self.half = (hi + lo) / 2, (hi - lo) / 2
+        self.targeted = torch.zeros(len(task.operators), dtype=torch.bool)
+        if task.arity > 2:
+            self.targeted[task.variant_op[task.variant_args[:, 2] >= 0]] = True
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         s = td["state"]
         blk, tgt = self.binding(td["binding"])
+        tgt = torch.where(self.targeted.to(tgt.device)[td["operator"].reshape(-1)], tgt, -1)
         B, N = s["cube_pos"].shape[:2]
         dev = blk.device
         rows = torch.arange(B, device=dev)

@@ -140,7 +140,8 @@ class OperatorRewards(Transform):
 
 class Schedule(Transform):
     """Runs ``scheduler`` on each step's and reset's ``predicates``; its outputs (``operator``,
-    ``binding`` and its memory keys) become observations carried to the next step."""
+    ``binding`` and its memory keys) become observations carried to the next step. Episodes that
+    end (``done``) are handed to ``scheduler.end_episodes`` with their final memory."""
 
     def __init__(self, scheduler):
         super().__init__(in_keys=["predicates"], out_keys=list(scheduler.out_keys))

@@ -99,3 +99,20 @@ def test_rewards_have_one_column_per_operator_and_the_right_signs(make_operator_
     assert opening[0, k("open")] > closing[0, k("open")] and closing[0, k("close")] > opening[0, k("close")]
     unbound, ok = rewards(env, td, still, torch.tensor([[g, -1, -1]]))
     assert not ok.any()
+
+
+def test_operator_features_show_the_goal_only_to_targeted_operators(make_operator_env):
+    from envs.features import CubeOperatorObservation, POSITION_SCALE
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    features = CubeOperatorObservation(task, 2)
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    td["binding"] = torch.tensor([[g, c0, c1]])
+    s = td["state"]
+    goal = s["cube_pos"][0, 1] + torch.tensor([0.0, 0.0, 2 * CUBE_HALF]) - s["cube_pos"][0, 0]
+    for name, sees in (("reach", False), ("lift", False), ("move", False), ("stack", True), ("open", True)):
+        td["operator"] = torch.tensor([[task.operators.index(name)]])
+        x = features(td)[0]
+        assert torch.allclose(x[12:15], POSITION_SCALE * (s["cube_pos"][0, 0] - s["tcp_pos"][0]))   # cube - TCP
+        assert bool(x[30]) == sees, name                                                      # has a target
+        assert torch.allclose(x[26:29], POSITION_SCALE * goal if sees else torch.zeros(3), atol=1e-6), name

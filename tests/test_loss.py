@@ -134,3 +134,29 @@ def test_soft_target_update_moves_by_tau():
     loss.update_target(0.005)
     for b, t, p in zip(before, loss.target_critic.parameters(), critic.parameters()):
         assert torch.allclose(t, b + 0.005 * (p - b), atol=1e-6)
+
+
+def test_n_step_returns_across_batches_and_episode_ends():
+    from tensordict import TensorDict
+    from trainers.nstep import NStep
+
+    def rollout(T, t0):
+        t = torch.arange(t0, t0 + T, dtype=torch.float32)
+        done = torch.zeros(1, T, 1, dtype=torch.bool)
+        done[0, (t == 4).nonzero().flatten()] = True                          # the episode ends at step 4
+        return TensorDict({"operator_obs": t.view(1, T, 1), "next": {
+            "operator_obs": (t + 1).view(1, T, 1), "reward": torch.stack([t, 2 * t], -1).view(1, T, 2),
+            "task_reward": t.view(1, T, 1), "done": done, "terminated": done.clone()}}, [1, T])
+
+    whole = NStep(3, 0.5)(rollout(10, 0))                                     # steps 0..7 ready
+    nstep = NStep(3, 0.5)
+    split = torch.cat([nstep(rollout(4, 0)), nstep(rollout(6, 4))])           # same steps, two batches
+    assert whole.shape == split.shape == (8,)
+    for key in (("next", "reward"), ("next", "operator_obs"), ("next", "terminated"), "steps_to_next_obs"):
+        assert torch.equal(whole[key], split[key]), key
+    r, steps = whole["next", "reward"][:, 0], whole["steps_to_next_obs"][:, 0]
+    assert r[0] == 0 + 0.5 * 1 + 0.25 * 2 and steps[0] == 3 and whole["next", "operator_obs"][0, 0] == 3
+    assert r[3] == 3 + 0.5 * 4 and steps[3] == 2 and whole["next", "terminated"][3]   # stops at the end
+    assert r[4] == 4 and steps[4] == 1                                          # the last step alone
+    assert torch.equal(whole["next", "task_reward"][:, 0], r)                  # every reward key
+    assert torch.equal(whole["next", "reward"][:, 1], 2 * r)                   # every operator's column

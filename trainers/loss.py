@@ -3,7 +3,8 @@ trained on every transition with its own reward, in one batched pass.
 
 Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_function="l2"``):
 ``loss_qvalue_k = mean_b sum_twin (Q_k(s, a) - y_k)^2`` with
-``y_k = r_k + gamma (1 - terminated) (min_twin Q'_k(s', a'_k) - alpha_k log pi_k(a'_k | s'))``,
+``y_k = r_k + gamma (1 - terminated) (min_twin Q'_k(s', a'_k) - alpha_k log pi_k(a'_k | s'))``
+(``gamma ** steps_to_next_obs`` for n-step transitions, ``trainers.nstep``),
 ``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
 summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
@@ -46,10 +47,12 @@ class MultiOperatorSACLoss(LossModule):
         alpha = self.log_alpha.detach().exp()                                          # [K]
         reward = td["next", self.reward_key]                                           # [B, K]
         not_done = 1.0 - td["next", "terminated"].float()                              # [B, 1]
+        steps = td.get("steps_to_next_obs", None)                                      # n-step returns
+        discount = self.gamma if steps is None else self.gamma ** steps.float()
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()
             next_value = self.target_critic(next_obs, next_action).min(0).values - alpha * next_log_prob
-            target = reward + self.gamma * not_done * next_value                      # [B, K]
+            target = reward + discount * not_done * next_value                        # [B, K]
         action = td["action"].unsqueeze(1).expand(-1, K, -1)
         q = self.critic(obs, action)                                                   # [2, B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]

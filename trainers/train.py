@@ -39,6 +39,7 @@ from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy
 from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
 from trainers.networks import MultiHeadActor, MultiHeadCritic
+from trainers.nstep import NStep
 from trainers.policy import operator_policy
 
 ALGOS = ("sacx", "sac", "bc")
@@ -70,11 +71,15 @@ def make_collector(cfg, policy, frames: int, remaining: int):
                   init_random_frames=warmup)
     if C.kind == "multisync":
         return MultiSyncCollector([make] * C.workers, policy, **kwargs)
-    if C.kind == "ray":
+    if C.kind == "ray":      # synchronous: each batch holds one rollout of every Ray collector
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ImportError("collector.kind=ray needs Ray: pip install -e '.[ray]'") from None
         from torchrl.collectors.distributed import RayCollector
+        ray_init = {k: v for k, v in C.ray_init.items() if v is not None}
         return RayCollector([make], policy, num_collectors=C.workers, sync=True, collector_class=Collector,
-                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config={k: v for k, v in C.ray_init.items() if v is not None},
-                            **kwargs)
+                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init, **kwargs)
     return Collector(make, policy, **kwargs)
 
 
@@ -168,8 +173,9 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     learning_starts = L.batch_size if cfg.algo == "bc" else C.warmup_frames
     collector = make_collector(cfg, acting, frames, remaining)
     scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
-    if state is not None and scheduler is not None:
-        scheduler.load_learned_state(state.get("scheduler", {}))
+    if state is not None and "scheduler" in state:
+        scheduler.load_learned_state(state["scheduler"])
+    n_step = NStep(L.n_step, L.gamma)
     stats = OperatorStats(task.operators)
     heads = task.operators if cfg.algo != "sac" else ("task",)
     next_eval = (frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
@@ -193,10 +199,9 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         for t in range(batch.shape[-1]):
             step = batch[..., t]
             stats.update(step["operator"], step["sched_steps"] == 0, step["next", "operator_success"])
-        batch = batch.reshape(-1)
         n = batch.numel()
         frames += n
-        buffer.extend(batch)
+        buffer.extend(n_step(batch))
         row = {}
         if frames >= learning_starts:
             for _ in range(max(int(n * L.utd), 1)):
