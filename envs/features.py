@@ -9,8 +9,8 @@ from envs.grounding import CubeBinding, rest_point
 from envs.tray import CUBE_HALF, WORKSPACE_HIGH, WORKSPACE_LOW
 
 OPERATOR_OBS_DIM = 31
-# Features are scaled to order one: the networks read 1 cm as 0.1 rather than 0.01, which is what
-# lets a reach head learn centimetre precision within a few tens of thousands of frames.
+# Features are scaled to order one: the networks read 1 cm as 0.1 rather than 0.01, which made the
+# learned reach head markedly more precise (bench/RESULTS.md).
 POSITION_SCALE = 10.0       # 1 / m: relative positions in decimetres
 VELOCITY_SCALE = 5.0        # s / m: the controller's top speed (1 cm per 50 ms step) reads 1
 ANGULAR_SCALE = 0.2         # s / rad
