@@ -277,12 +277,10 @@ class LearnedScheduler(Scheduler):
         td.set("sched_schedule", schedule)
         td.set("sched_slot", slot)
         td = super().forward(td)
-        chosen = (td.get("sched_steps").reshape(B) == 0).nonzero().flatten()
-        for i in chosen.tolist():
-            j = int(slot[i])
-            if j < H:
-                schedule[i, j] = int(td.get("operator")[i])
-            slot[i] = j + 1
+        chosen = td.get("sched_steps").reshape(B) == 0                   # record this step's choices
+        record = chosen & (slot.reshape(B) < H)
+        schedule[record, slot.reshape(B)[record]] = td.get("operator").reshape(B)[record]
+        slot[chosen] += 1
         for k, v in zip(self.MEMORY, (schedule, slot, returns)):
             td.set(k, v)
         return td
