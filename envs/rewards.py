@@ -23,10 +23,13 @@ BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than th
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
+# One change: reach also scores an opening gripper action (e1_open). Table III gives reach e4 alone,
+# so nothing held its gripper action; learned reach heads closed the gripper in 8 of 10 failed
+# Algorithm 2 trials, and closed Panda fingers stop the TCP about 4 cm from the cube's centre.
 TABLE_III = {
     "open": ("e1_open", "e2", "e3"),
     "close": ("e1_close", "e2", "e3"),
-    "reach": ("e4",),
+    "reach": ("e1_open", "e4"),
     "lift": ("e1_close", "e4", "e5", "e6"),
     "move": ("e3", "e4", "e5", "e7", "e8", "e9"),
     "stack": ("e1_release", "e2", "e3", "e4", "e5", "e7", "e8", "e10", "knocked_extra"),

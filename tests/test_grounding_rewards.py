@@ -91,6 +91,8 @@ def test_rewards_have_one_column_per_operator_and_the_right_signs(make_operator_
     td["state", "tcp_pos"] = s["cube_pos"][:, 0].clone()             # TCP at the cube: reach succeeds
     near, ok = rewards(env, td, still, bind)
     assert near[0, k("reach")] > far[0, k("reach")] and ok[0, k("reach")]
+    closing_near, _ = rewards(env, td, torch.tensor([[0.0, 0.0, 0.0, -1.0]]), bind)
+    assert near[0, k("reach")] > closing_near[0, k("reach")]          # reach keeps the gripper open
     td["state", "cube_pos"][:, 0, 2] += 0.06                         # cube 6 cm up: lift succeeds
     up, ok = rewards(env, td, torch.tensor([[0.0, 0.0, 0.0, -1.0]]), bind)
     assert up[0, k("lift")] > near[0, k("lift")] and ok[0, k("lift")]
