@@ -3,8 +3,10 @@
     python bench/learning.py [--frames 50000] [overrides ...]
 
 Trains through ``trainers.train`` with the overrides below (sized for a 2-core CPU; see
-bench/RESULTS.md), then evaluates the reach operator alone with deterministic actions over 50
-trials. Prints the training loop's frames/s against the env's alone and, last line,
+bench/RESULTS.md), with 180-step episodes instead of the task's 360: stack is not learned within
+50 k frames, so the second half of a 360-step episode is mostly failed stack attempts, while
+shorter episodes give twice the episode starts, where reach has its farthest way to go. It then
+evaluates the reach operator alone with deterministic actions over 50 trials. Prints the training loop's frames/s against the env's alone and, last line,
 ``reach_success=<x>``.
 """
 from __future__ import annotations
@@ -24,8 +26,9 @@ from trainers.evaluate import load_actor
 from trainers.policy import operator_policy
 from trainers.train import train
 
-DEFAULTS = ["task=stack", "scheduler=planner", "learner.hidden=128", "learner.batch_size=256",
-            "learner.lr=1e-3", "learner.utd=1.5", "collector.warmup_frames=5000", "collector.frames_per_batch=500",
+DEFAULTS = ["task=stack", "task.episode_steps=180", "scheduler=planner",
+            "learner.hidden=128", "learner.batch_size=256", "learner.lr=1e-3", "learner.utd=1.5",
+            "collector.warmup_frames=5000", "collector.frames_per_batch=500",
             "eval.every_frames=1000000", "checkpoint.every_frames=10000", "logging.wandb_mode=offline"]
 
 
