@@ -6,8 +6,8 @@ Trains through ``trainers.train`` with the overrides below (sized for a 2-core C
 bench/RESULTS.md), with 180-step episodes instead of the task's 360: stack is not learned within
 50 k frames, so the second half of a 360-step episode is mostly failed stack attempts, while
 shorter episodes give twice the episode starts, where reach has its farthest way to go. It then
-evaluates the reach operator alone with deterministic actions over 50 trials. Prints the training loop's frames/s against the env's alone and, last line,
-``reach_success=<x>``.
+evaluates the reach operator alone with deterministic actions over 50 trials. Prints the
+training loop's frames/s against the env's alone and, last line, ``reach_success=<x>``.
 """
 from __future__ import annotations
 
