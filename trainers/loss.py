@@ -23,6 +23,7 @@ from torchrl.modules import TanhNormal
 from torchrl.objectives import LossModule
 
 from trainers.networks import MultiHeadActor, MultiHeadCritic
+from trainers.nstep import STEPS_KEY
 
 
 class MultiOperatorSACLoss(LossModule):
@@ -47,7 +48,7 @@ class MultiOperatorSACLoss(LossModule):
         alpha = self.log_alpha.detach().exp()                                          # [K]
         reward = td["next", self.reward_key]                                           # [B, K]
         not_done = 1.0 - td["next", "terminated"].float()                              # [B, 1]
-        steps = td.get("steps_to_next_obs", None)                                      # n-step returns
+        steps = td.get(STEPS_KEY, None)                                                # n-step returns
         discount = self.gamma if steps is None else self.gamma ** steps.float()
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()

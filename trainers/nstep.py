@@ -24,10 +24,9 @@ class NStep:
         self.pending: TensorDictBase | None = None
 
     def __call__(self, batch: TensorDictBase) -> TensorDictBase:
-        """``[envs, time]`` -> transitions ready for the buffer, ``[envs * time']``."""
+        """``[envs, time]`` -> transitions ready for the buffer, ``[envs * time']``. One-step
+        transitions go through as they are (no ``steps_to_next_obs``: the loss then uses gamma)."""
         if self.n == 1:
-            batch = batch.clone(False)
-            batch[STEPS_KEY] = torch.ones(*batch.shape, 1, dtype=torch.long)
             return batch.reshape(-1)
         data = batch if self.pending is None else torch.cat([self.pending, batch], dim=1)
         T, n = data.shape[1], self.n
