@@ -4,10 +4,12 @@ defaults:
   - env: tray
   - scheduler: planner
   - operators: paper
+  - demos: none          # demos=scripted: demonstration-guided SAC-X (trainers/demos.py)
   - _self_
 
 algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task
-                        # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations)
+                        # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations);
+                        # dagger: the heads act, the scripted operators label what they visit
 seed: 0
 resume: null            # a run directory: continue it from its last checkpoint, same config
 

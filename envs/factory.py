@@ -39,7 +39,7 @@ def make_env(task_cfg, env_cfg, scheduler_cfg, operators_cfg, seed: int = 0):
     options = {k: v for k, v in dict(scheduler_cfg).items() if k != "name"}
     scheduler = make_scheduler(scheduler_cfg.name, task, operators_cfg.hold_steps,
                                timeout=operators_cfg.timeout, seed=seed, **options)
-    env = operator_env(base, task, CubeGrounding(task, base.num_cubes), CubeRewards(task, base.num_cubes),
+    env = operator_env(base, task, CubeGrounding(task, base.num_cubes), CubeRewards(task, base.num_cubes, env_cfg.rewards),
                        dict(operators_cfg.hold_steps), scheduler,
                        CubeOperatorObservation(task, base.num_cubes), OPERATOR_OBS_DIM)
     return env, task

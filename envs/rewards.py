@@ -4,7 +4,9 @@
 the step's input tensordict (``action``, ``binding``) and its ``next`` tensordict (``state``) it
 returns every operator's reward and instantaneous success, ``[B, K]`` each, in ``operators``
 order. The binding names ``(gripper, block, thing)`` (``envs.grounding.CubeBinding``).
-Numbered helpers are the table's elements; shaping details follow the authors' code.
+Numbered helpers are the table's elements; shaping details follow the authors' code; e11 and the
+``rlops`` table are rlops' (see ``RLOPS``). Stack's and insert's success are the task's own tests
+(``envs.tray.on_top``, ``seated``) for the bound cube and target.
 """
 from __future__ import annotations
 
@@ -20,38 +22,51 @@ NEAR_BLOCK = 0.02       # e3: EE-block distance of the sparse term
 MOVE_NEAR = 0.04        # e8: block velocity only counts with the EE this close to the block
 LIMIT_MARGIN = 0.005    # workspace penalty: within 5 mm of a face
 BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than this
+PLACED = 5.0            # e11: the cube rests where it goes, released (above any held state's total)
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
-# One change: reach also scores an opening gripper action (e1_open). Table III gives reach e4 alone,
-# so nothing held its gripper action; learned reach heads closed the gripper in 8 of 10 failed
-# Algorithm 2 trials, and closed Panda fingers stop the TCP about 4 cm from the cube's centre.
 TABLE_III = {
     "open": ("e1_open", "e2", "e3"),
     "close": ("e1_close", "e2", "e3"),
-    "reach": ("e1_open", "e4"),
+    "reach": ("e4",),
     "lift": ("e1_close", "e4", "e5", "e6"),
     "move": ("e3", "e4", "e5", "e7", "e8", "e9"),
     "stack": ("e1_release", "e2", "e3", "e4", "e5", "e7", "e8", "e10", "knocked_extra"),
     "insert": ("e3", "e4", "e10"),
 }
-ELEMENTS = ("e1_open", "e1_close", "e1_release", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
+# rlops' rewards (``env.rewards=rlops``, the default) change Table III twice; ``env.rewards=paper``
+# is the table as published. Measurements behind both: docs/architecture.md, "Rewards".
+# - reach also scores an opening gripper action (e1_open): nothing else held its gripper action;
+#   learned reach heads closed the gripper in 8 of 10 failed Algorithm 2 trials, and closed Panda
+#   fingers stop the TCP about 4 cm from the cube's centre.
+# - stack and insert score e11, the cube resting where it goes and released: on scripted STACK
+#   episodes the stack reward was 7.6 per step holding the cube closed within 1 cm of its goal and
+#   5.8 once placed and released (4.2 with the arm withdrawn), so hovering was its optimum; insert
+#   likewise scores about 3.5 holding the cube at the slot and 1.0 seated and released.
+RLOPS = {**TABLE_III, "reach": ("e1_open", "e4"),
+         "stack": (*TABLE_III["stack"], "e11"), "insert": (*TABLE_III["insert"], "e11")}
+REWARDS = {"rlops": RLOPS, "paper": TABLE_III}
+ELEMENTS = ("e1_open", "e1_close", "e1_release", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10", "e11",
             "penalties", "knocked_extra")
 
 
 class CubeRewards:
     OPERATORS = tuple(TABLE_III)
 
-    def __init__(self, task, num_cubes: int):
-        unknown = [o for o in task.operators if o not in TABLE_III]
+    def __init__(self, task, num_cubes: int, rewards: str = "rlops"):
+        if rewards not in REWARDS:
+            raise ValueError(f"env.rewards={rewards!r} is unknown; choose one of {', '.join(REWARDS)}")
+        table = REWARDS[rewards]
+        unknown = [o for o in task.operators if o not in table]
         if unknown:
             raise ValueError(f"no cube-world reward for operator(s) {unknown}; "
-                             f"rewards exist for {', '.join(TABLE_III)}")
+                             f"rewards exist for {', '.join(table)}")
         self.operators = tuple(task.operators)
         self.binding = CubeBinding(task, num_cubes)
         self.lo, self.hi = torch.tensor(WORKSPACE_LOW), torch.tensor(WORKSPACE_HIGH)
         # mixing matrix [elements, operators]: reward = elements @ mix
-        self.mix = torch.tensor([[float(e in TABLE_III[o] or e == "penalties") for o in self.operators]
+        self.mix = torch.tensor([[float(e in table[o] or e == "penalties") for o in self.operators]
                                  for e in ELEMENTS])
 
     def __call__(self, td: TensorDictBase, next_td: TensorDictBase):
@@ -72,6 +87,10 @@ class CubeRewards:
 
         placed = (s["contact_cube_cube"][rows, blk, base_idx] & onto_cube
                   & (cube[:, 2] - goal[:, 2] + 2 * CUBE_HALF > C.ON_TOP_DZ) & ~s["contact_cube_tray"][rows, blk])
+        released = ~s["contact_cube_finger"][rows, blk].any(-1)
+        stacked = placed & released & ((cube - goal)[:, :2].norm(dim=-1) < C.ON_TOP_XY)   # the task's on_top
+        slot_idx = (tgt - N).clamp(min=0, max=s["cube_seated"].shape[2] - 1)
+        seated = s["cube_seated"][rows, blk, slot_idx] & (tgt >= N)                      # the task's seated
         at_lo = s["tcp_pos"] < self.lo.to(dev) + LIMIT_MARGIN
         at_hi = s["tcp_pos"] > self.hi.to(dev) - LIMIT_MARGIN
         limit = -0.1 * ((-a_xyz).clamp(min=0) * at_lo + a_xyz.clamp(min=0) * at_hi).sum(-1)
@@ -91,6 +110,7 @@ class CubeRewards:
             5 * speed * (d_ee < MOVE_NEAR).float(),                                     # e8
             -0.1 * acc.clamp(max=SPARSE),                                               # e9
             (1 - torch.tanh(10 * d_goal)) * has_tgt.float(),                            # e10
+            PLACED * (stacked | seated).float(),                                        # e11
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
         ], -1)
@@ -101,8 +121,8 @@ class CubeRewards:
             "reach": d_ee < C.REACH_DISTANCE,
             "lift": h > C.LIFT_HEIGHT,
             "move": (speed > C.MOVING_SPEED) & (acc < C.MOVING_MAX_ACCEL) & (h > C.LIFTED_HEIGHT),
-            "stack": placed,
-            "insert": (d_goal < C.SLOT_XY) & (tgt >= N),
+            "stack": stacked,
+            "insert": seated,
         }
         ok = torch.stack([success[o] for o in self.operators], -1) & (bound >= 0).unsqueeze(-1)
         return elements @ self.mix.to(dev), ok

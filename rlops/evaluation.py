@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 
 from rlops.schedulers import FixedScheduler
-from rlops.transforms import schedule_of
+from rlops.transforms import rechoose, schedule_of
 
 
 @torch.no_grad()
@@ -25,6 +25,7 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
             if held >= settle or int(td["operator"][0]) == op:
                 schedule.scheduler = FixedScheduler(task, dict(zip(task.operators, scheduler.hold.tolist())),
                                                     task.operators[op], timeout=10**9)
+                td = rechoose(env, td)
                 for _ in range(int(scheduler.timeout[op])):
                     td = env.step(policy(td))
                     if td["next", "operator_success"][0, op]:

@@ -110,6 +110,10 @@ class Scheduler(TensorDictModuleBase):
         """New ground variant and its plan length (or -1) for each of these envs."""
         raise NotImplementedError
 
+    def dead_end(self, td: TensorDictBase) -> torch.Tensor | None:
+        """bool ``[B]`` (or None: never): the envs whose episode should end here, truncated."""
+        return None
+
     def end_episodes(self, memory: TensorDictBase) -> None:
         """Called by ``Schedule`` with the memory of the envs whose episode has just ended (done);
         schedulers that learn from whole episodes (``LearnedScheduler``) update here."""
@@ -141,16 +145,45 @@ class PlannerScheduler(Scheduler):
     exists (a transient physical state) or the goal holds it runs ``fallback`` (any operator if
     unset; the cube world uses ``open``, as the authors' code does). A binding position the
     operator lacks (reach has no target) is filled from the plan's next step on the same objects,
-    so policies know where the block goes.
+    so policies know where the block goes. With ``dead_end_steps`` set, a state without a plan for
+    that many steps in a row (``sched_no_plan``) is a dead end: ``dead_end`` says so and the
+    ``Schedule`` transform truncates the episode.
     """
 
+    MEMORY = ("sched_no_plan",)
+
     def __init__(self, task: SymbolicTask, hold_steps, fallback: str | None = None, disturbance_steps: int = 2,
-                 disturbance_hold: int = 20, **kw):
+                 disturbance_hold: int = 20, dead_end_steps: int | None = None, **kw):
         super().__init__(task, hold_steps, **kw)
         self.disturbance_steps, self.disturbance_hold = int(disturbance_steps), int(disturbance_hold)
+        self.dead_end_steps = None if dead_end_steps is None else int(dead_end_steps)
         self.planner = Planner(task)
         ops = [task.operator_index(fallback)] if fallback else list(range(len(task.operators)))
         self._fallback_ops = torch.tensor(ops)
+        self.in_keys = [*self.in_keys, *self.MEMORY]
+        self.out_keys = [*self.out_keys, *self.MEMORY]
+
+    def state_spec(self, batch_size) -> Composite:
+        spec = super().state_spec(batch_size)
+        spec["sched_no_plan"] = Unbounded((*batch_size, 1), dtype=torch.long)
+        return spec
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        preds = td.get("predicates")
+        B, dev = preds.shape[0], preds.device
+        count = td.get("sched_no_plan", None)
+        count = torch.zeros(B, 1, dtype=torch.long, device=dev) if count is None else count
+        init = td.get("is_init", torch.ones(B, 1, dtype=torch.bool, device=dev)).reshape(B, 1)
+        td = super().forward(td)
+        _, now = self.planner.first_steps(preds)
+        no_plan = (now == NO_PLAN).to(dev).reshape(B, 1)
+        td.set("sched_no_plan", torch.where(no_plan, torch.where(init, 0, count) + 1, 0))
+        return td
+
+    def dead_end(self, td: TensorDictBase) -> torch.Tensor | None:
+        if self.dead_end_steps is None:
+            return None
+        return td.get("sched_no_plan").reshape(-1) >= self.dead_end_steps
 
     def _disturbed(self, preds, plan_len):
         _, now = self.planner.first_steps(preds)

@@ -11,7 +11,11 @@
   ``operator`` and ``binding`` arrive with the observation, like a goal in goal-conditioned RL:
   any policy, collector or random rollout sees them, and rewards are computed relative to the
   binding the action was taken under.
-- ``OperatorObservation(fn, dim)`` writes the binding-relative policy input ``operator_obs``.
+- ``OperatorObservation(fn, dim)`` writes the binding-relative policy input ``operator_obs`` and,
+  after a step, ``operator_obs_bootstrap``: the same next state under the binding the step was
+  taken with, which is what a critic bootstraps from (``operator_obs`` already describes the
+  binding the scheduler has just chosen).
+- ``rechoose(env, td)`` makes the env's scheduler choose afresh for ``td`` (no memory).
 - ``operator_env(env, task, grounding_fn, reward_fn, hold_steps, scheduler, observation_fn)``
   composes them.
 """
@@ -140,8 +144,10 @@ class OperatorRewards(Transform):
 
 class Schedule(Transform):
     """Runs ``scheduler`` on each step's and reset's ``predicates``; its outputs (``operator``,
-    ``binding`` and its memory keys) become observations carried to the next step. Episodes that
-    end (``done``) are handed to ``scheduler.end_episodes`` with their final memory."""
+    ``binding`` and its memory keys) become observations carried to the next step. An episode in a
+    dead end (``scheduler.dead_end``: no plan to the goal for a while) is truncated, so its frames
+    stop filling replay with operators run on arbitrary bindings. Episodes that end (``done``) are
+    handed to ``scheduler.end_episodes`` with their final memory."""
 
     def __init__(self, scheduler):
         super().__init__(in_keys=["predicates"], out_keys=list(scheduler.out_keys))
@@ -161,6 +167,11 @@ class Schedule(Transform):
         preds = next_tensordict.get("predicates")
         out = self._run(preds, tensordict, torch.zeros(preds.shape[:-1], dtype=torch.bool, device=preds.device))
         next_tensordict.update(out.select(*self.scheduler.out_keys))
+        dead = self.scheduler.dead_end(out)
+        if dead is not None and dead.any() and "truncated" in next_tensordict.keys():
+            dead = dead.reshape(next_tensordict.get("truncated").shape)
+            next_tensordict.set("truncated", next_tensordict.get("truncated") | dead)
+            next_tensordict.set("done", next_tensordict.get("done") | dead)
         done = next_tensordict.get("done", None)
         if done is not None and done.any():    # finished episodes, for schedulers that learn from them
             self.scheduler.end_episodes(out.select(*self.scheduler.out_keys[2:])[done.reshape(preds.shape[:-1])])
@@ -195,26 +206,66 @@ class Schedule(Transform):
 
 class OperatorObservation(_ComputedKey):
     """Policy input relative to the current binding: ``observation_fn(td) -> [B, dim]`` written to
-    ``operator_obs`` after the scheduler has chosen (so it describes the operator about to act)."""
+    ``operator_obs`` after the scheduler has chosen (so it describes the operator about to act).
+    After a step it also writes ``operator_obs_bootstrap``, the next state under the step's own
+    ``operator`` and ``binding``: the reward was scored against those, so the bootstrap must be too."""
+
+    BINDING_KEYS = ("operator", "binding")
 
     def __init__(self, observation_fn: Callable[[TensorDictBase], torch.Tensor], dim: int,
-                 out_key: str = "operator_obs"):
+                 out_key: str = "operator_obs", bootstrap_key: str = "operator_obs_bootstrap"):
         super().__init__(observation_fn, out_key)
-        self.dim = int(dim)
+        self.dim, self.bootstrap_key = int(dim), bootstrap_key
+        self.out_keys = [out_key, bootstrap_key]
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        under_step_binding = next_tensordict.copy()           # shallow: only the binding keys differ
+        for key in self.BINDING_KEYS:
+            under_step_binding.set(key, tensordict.get(key))
+        next_tensordict.set(self.bootstrap_key, self.fn(under_step_binding))
+        return self._write(next_tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        tensordict_reset = self._write(tensordict_reset)
+        tensordict_reset.set(self.bootstrap_key, tensordict_reset.get(self.out_key).clone())
+        return tensordict_reset
 
     def _spec(self, batch_shape, device):
         return Unbounded((*batch_shape, self.dim), device=device)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec = super().transform_observation_spec(observation_spec)
+        observation_spec[self.bootstrap_key] = self._spec(observation_spec.shape, observation_spec.device)
+        return observation_spec
 
 
 def schedule_of(env: TransformedEnv) -> Schedule:
     """The ``Schedule`` transform of an operator env (to swap or inspect its scheduler), also
     under further transforms (a collector may wrap the env)."""
-    while isinstance(env, TransformedEnv):
-        for t in env.transform:
-            if isinstance(t, Schedule):
-                return t
-        env = env.base_env
+    for t in _transforms(env):
+        if isinstance(t, Schedule):
+            return t
     raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
+
+
+def rechoose(env: TransformedEnv, td: TensorDictBase) -> TensorDictBase:
+    """Make the env's scheduler choose for ``td`` as at an episode's start (its memory dropped),
+    and recompute the observation that depends on the choice. For switching schedulers mid-episode:
+    a scheduler handed another one's memory keeps that one's operator running until it ends."""
+    schedule = schedule_of(env)
+    preds = td.get("predicates")
+    fresh = schedule._run(preds, None, torch.ones(preds.shape[:-1], dtype=torch.bool, device=preds.device))
+    td.update(fresh.select(*schedule.scheduler.out_keys))
+    for t in _transforms(env):
+        if isinstance(t, OperatorObservation):
+            t._write(td)
+    return td
+
+
+def _transforms(env: TransformedEnv):
+    while isinstance(env, TransformedEnv):
+        yield from env.transform
+        env = env.base_env
 
 
 def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,

@@ -51,9 +51,10 @@ def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed
 
 def load_actor(state: dict, cfg) -> MultiHeadActor:
     m = state["models"]["actor"]
-    obs_dim = m["trunk.0.weight"].shape[1]
+    obs_dim = m["inputs.masks"].shape[1]
     K, _, two_a = m["head2.weight"].shape
-    actor = MultiHeadActor(obs_dim, two_a // 2, K, cfg.learner.hidden, cfg.learner.activation)
+    inputs = m["inputs.masks"][m["inputs.group_of"]].bool()
+    actor = MultiHeadActor(obs_dim, two_a // 2, K, cfg.learner.hidden, cfg.learner.activation, head_inputs=inputs)
     actor.load_state_dict(m)
     return actor
 

@@ -9,6 +9,15 @@ Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_functio
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
 summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
 
+Two things differ from one ``SACLoss`` per operator, both because an operator is not the task:
+- ``s'`` is read from ``bootstrap_key`` (``rlops.transforms.OperatorObservation`` writes the next
+  state under the binding the transition was taken with) when the batch has it: at a scheduler
+  switch ``next.operator_obs`` already describes the next operator's binding.
+- ``bootstrap_through_task_end=True`` (operator heads) ignores ``terminated``: the task's success
+  ends the episode, which for an operator with dense positive rewards is a time limit, not a
+  terminal state (a terminal target of r alone would teach the stack head that holding beats
+  releasing). Flat SAC on the task reward keeps ``terminated``.
+
 Both losses here return the scalar terms to minimise as ``loss_*`` (their sum is the update, as in
 TorchRL) and ``per_operator``: diagnostics ``[K]`` in the domain's operator order.
 """
@@ -29,7 +38,8 @@ from trainers.nstep import STEPS_KEY
 class MultiOperatorSACLoss(LossModule):
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
                  alpha_init: float = 0.2, target_entropy: float | None = None,
-                 observation_key: str = "operator_obs", reward_key: str = "reward"):
+                 observation_key: str = "operator_obs", reward_key: str = "reward",
+                 bootstrap_key: str = "operator_obs_bootstrap", bootstrap_through_task_end: bool = True):
         super().__init__()
         self.actor, self.critic = actor, critic
         self.target_critic = copy.deepcopy(critic).requires_grad_(False)
@@ -37,17 +47,21 @@ class MultiOperatorSACLoss(LossModule):
         self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
         self.target_entropy = -float(A) if target_entropy is None else float(target_entropy)
         self.gamma, self.observation_key, self.reward_key = float(gamma), observation_key, reward_key
+        self.bootstrap_key, self.bootstrap_through_task_end = bootstrap_key, bool(bootstrap_through_task_end)
 
     def _policy(self, obs: torch.Tensor) -> TanhNormal:
         loc, scale = self.actor(obs)
         return TanhNormal(loc, scale, low=-1.0, high=1.0)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        obs, next_obs = td[self.observation_key], td["next", self.observation_key]
+        obs = td[self.observation_key]
+        next_obs = td["next"].get(self.bootstrap_key, None)
+        next_obs = td["next", self.observation_key] if next_obs is None else next_obs
         K = self.actor.num_operators
         alpha = self.log_alpha.detach().exp()                                          # [K]
         reward = td["next", self.reward_key]                                           # [B, K]
-        not_done = 1.0 - td["next", "terminated"].float()                              # [B, 1]
+        terminated = td["next", "terminated"].float()                                  # [B, 1]
+        not_done = torch.ones_like(terminated) if self.bootstrap_through_task_end else 1.0 - terminated
         steps = td.get(STEPS_KEY, None)                                                # n-step returns
         discount = self.gamma if steps is None else self.gamma ** steps.float()
         with torch.no_grad():

@@ -4,6 +4,11 @@
 as batched matmuls; outputs ``[B, K, A]``. ``MultiHeadCritic``: twin critics, each a trunk obs -> h
 -> h and K heads (h + A) -> h -> 1; outputs ``[2, B, K]`` (twin first, as TorchRL's SACLoss stacks
 its Q networks). Widths and activation come from config.
+
+``head_inputs`` (bool ``[K, D]``, default all true) says which observation columns head k reads:
+the shared trunk runs once per distinct column mask (two in the cube world: with and without the
+goal) with the other columns zeroed, and each head reads its mask's trunk output. So every head
+sees the input its own operator is defined on, on every transition, whatever operator ran.
 """
 from __future__ import annotations
 
@@ -36,11 +41,32 @@ class BatchedLinear(nn.Module):
         return torch.matmul(x, self.weight) + self.bias
 
 
+class HeadInputs(nn.Module):
+    """Masks the observation once per distinct head input mask: ``[B, D]`` -> ``[G, B, D]``; ``gather``
+    picks each head's group from a ``[G, ...]`` trunk output."""
+
+    def __init__(self, obs_dim: int, num_operators: int, head_inputs: torch.Tensor | None):
+        super().__init__()
+        mask = torch.ones(num_operators, obs_dim, dtype=torch.bool) if head_inputs is None else head_inputs.bool()
+        if mask.shape != (num_operators, obs_dim):
+            raise ValueError(f"head_inputs has shape {tuple(mask.shape)}; expected ({num_operators}, {obs_dim})")
+        groups, group_of = torch.unique(mask, dim=0, return_inverse=True)
+        self.register_buffer("masks", groups.float())            # [G, D]
+        self.register_buffer("group_of", group_of)               # [K]
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs.unsqueeze(0) * self.masks.unsqueeze(1)
+
+    def gather(self, z: torch.Tensor, dim: int = 0) -> torch.Tensor:
+        return z if len(self.masks) == 1 else z.index_select(dim, self.group_of)
+
+
 class MultiHeadActor(nn.Module):
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
-                 act: str = "relu"):
+                 act: str = "relu", head_inputs: torch.Tensor | None = None):
         super().__init__()
         self.num_operators, self.action_dim = num_operators, action_dim
+        self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
         self.trunk = nn.Sequential(nn.Linear(obs_dim, hidden), activation(act),
                                    nn.Linear(hidden, hidden), activation(act))
         self.head1 = BatchedLinear((num_operators,), hidden, hidden)
@@ -50,16 +76,17 @@ class MultiHeadActor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """obs ``[B, D]`` -> loc, scale ``[B, K, A]``."""
-        z = self.trunk(obs).unsqueeze(0)                        # [1, B, h]: every head reads it
+        z = self.inputs.gather(self.trunk(self.inputs(obs)))   # [K or 1, B, h]
         out = self.head2(self.act(self.head1(z)))              # [K, B, 2A]
         return self.extract(out.transpose(0, 1))
 
 
 class MultiHeadCritic(nn.Module):
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
-                 act: str = "relu", num_qvalue_nets: int = 2):
+                 act: str = "relu", num_qvalue_nets: int = 2, head_inputs: torch.Tensor | None = None):
         super().__init__()
         Q, K = num_qvalue_nets, num_operators
+        self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
         self.trunk1 = BatchedLinear((Q,), obs_dim, hidden)
         self.trunk2 = BatchedLinear((Q,), hidden, hidden)
         self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)
@@ -68,8 +95,10 @@ class MultiHeadCritic(nn.Module):
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """obs ``[B, D]``, one action per operator ``[B, K, A]`` -> Q ``[2, B, K]``."""
-        z = self.act(self.trunk2(self.act(self.trunk1(obs.unsqueeze(0)))))           # [Q, B, h]
+        G, B = len(self.inputs.masks), obs.shape[0]
+        x = self.inputs(obs).reshape(1, G * B, -1)
+        z = self.act(self.trunk2(self.act(self.trunk1(x)))).unflatten(1, (G, B))     # [Q, G, B, h]
         K = action.shape[1]
-        x = torch.cat([z.unsqueeze(1).expand(-1, K, -1, -1),
+        x = torch.cat([self.inputs.gather(z, 1).expand(-1, K, -1, -1),
                        action.transpose(0, 1).unsqueeze(0).expand(z.shape[0], -1, -1, -1)], -1)
         return self.head2(self.act(self.head1(x))).squeeze(-1).transpose(1, 2)      # [Q, B, K]

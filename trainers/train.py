@@ -12,7 +12,11 @@ git revision and seed. Last line printed: ``run_dir=<path>``.
 
 Algorithms (``algo=``): ``sacx``, one head per operator, each on its own reward (multi-operator
 SAC); ``sac``, flat SAC, one head on the task's own sparse reward; ``bc``, behaviour cloning: the
-collector runs the scripted operators and each head learns its operator's demonstrated actions.
+collector runs the scripted operators and each head learns its operator's demonstrated actions;
+``dagger``: the heads act and learn the scripted operators' actions on the states they visit
+(``trainers.dagger``). ``demos=scripted`` adds a buffer of scripted-operator episodes sampled into
+every batch (``trainers.demos``); ``demos.count_in_budget`` says whether its frames count in
+``collector.frames``.
 """
 from __future__ import annotations
 
@@ -32,17 +36,20 @@ from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayB
 from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env, planner_config
+from envs.features import head_inputs
 from envs.scripted import ScriptedOperators
 from rlops.stats import OperatorStats
 from rlops.transforms import schedule_of
 from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy
+from trainers.dagger import ScriptedLabels
+from trainers.demos import MixedSampler, load_or_collect
 from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
 from trainers.networks import MultiHeadActor, MultiHeadCritic
 from trainers.nstep import NStep
 from trainers.policy import operator_policy
 
-ALGOS = ("sacx", "sac", "bc")
+ALGOS = ("sacx", "sac", "bc", "dagger")
 COLLECTORS = ("single", "multisync", "ray")
 
 
@@ -63,7 +70,7 @@ def check_config(cfg):
 
 
 def make_collector(cfg, policy, frames: int, remaining: int):
-    """The configured TorchRL collector, its envs seeded by the frame count it starts from."""
+    """The configured TorchRL collector, its envs seeded by the (online) frame count it starts from."""
     C = cfg.collector
     make = partial(env_factory, cfg, 1, cfg.seed + frames)
     warmup = 0 if cfg.algo == "bc" else max(C.warmup_frames - frames, 0)   # bc collects demonstrations only
@@ -83,17 +90,19 @@ def make_collector(cfg, policy, frames: int, remaining: int):
     return Collector(make, policy, **kwargs)
 
 
-def make_learner(cfg, obs_dim: int, act_dim: int, num_operators: int):
-    """Actor, loss and optimisers of the configured algorithm."""
+def make_learner(cfg, task, obs_dim: int, act_dim: int):
+    """Actor, loss and optimisers of the configured algorithm: one head per operator, each reading
+    its operator's input columns (``envs.features.head_inputs``), or one head for flat SAC."""
     L = cfg.learner
-    K = num_operators if cfg.algo != "sac" else 1
-    actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation)
-    if cfg.algo == "bc":
+    flat = cfg.algo == "sac"
+    K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task))
+    actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
+    if cfg.algo in ("bc", "dagger"):
         loss = OperatorBCLoss(actor)
         return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr)}
-    critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation)
+    critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
     loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                reward_key="reward" if cfg.algo == "sacx" else "task_reward")
+                                reward_key="task_reward" if flat else "reward", bootstrap_through_task_end=not flat)
     return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr),
                          "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
                          "alpha": torch.optim.Adam([loss.log_alpha], lr=L.lr)}
@@ -149,14 +158,18 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
     L = cfg.learner
-    actor, loss, optim = make_learner(cfg, obs_dim, act_dim, len(task.operators))
+    actor, loss, optim = make_learner(cfg, task, obs_dim, act_dim)
     params = [p for group in optim.values() for g in group.param_groups for p in g["params"]]
     policy = operator_policy(actor)
     storage = (LazyMemmapStorage(cfg.buffer.size, scratch_dir=run_dir / "buffer") if cfg.buffer.storage == "memmap"
                else LazyTensorStorage(cfg.buffer.size))
     buffer = TensorDictReplayBuffer(storage=storage, batch_size=L.batch_size)
+    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + 10**6), task, obs_dim, run_dir)
+             if cfg.demos.frames else None)
+    sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)
+    demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
 
-    frames, updates, run_id = 0, 0, None
+    frames, updates, run_id = demo_frames, 0, None      # frames: env frames spent, demonstrations counted or not
     if state is not None:
         loss.load_state_dict(state["models"]["loss"])
         for name, opt in optim.items():
@@ -170,8 +183,9 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     C = cfg.collector
     remaining = max(C.frames - frames, 0)
     acting = ScriptedOperators(task, cfg.task.num_cubes) if cfg.algo == "bc" else policy
-    learning_starts = L.batch_size if cfg.algo == "bc" else C.warmup_frames
-    collector = make_collector(cfg, acting, frames, remaining)
+    relabel = ScriptedLabels(task, cfg.task.num_cubes) if cfg.algo == "dagger" else None
+    learning_starts = demo_frames + (L.batch_size if cfg.algo == "bc" else C.warmup_frames)
+    collector = make_collector(cfg, acting, frames - demo_frames, remaining)
     scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
     if state is not None and "scheduler" in state:
         scheduler.load_learned_state(state["scheduler"])
@@ -201,11 +215,11 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
             stats.update(step["operator"], step["sched_steps"] == 0, step["next", "operator_success"])
         n = batch.numel()
         frames += n
-        buffer.extend(n_step(batch))
+        buffer.extend(n_step(batch if relabel is None else relabel(batch)))
         row = {}
         if frames >= learning_starts:
             for _ in range(max(int(n * L.utd), 1)):
-                out = loss(buffer.sample())
+                out = loss(sampler.sample())
                 for opt in optim.values():
                     opt.zero_grad()
                 sum(v for k, v in out.items() if k.startswith("loss_")).backward()

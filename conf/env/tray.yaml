@@ -3,3 +3,4 @@ backend: cpu            # cpu | gpu (ManiSkill's GPU backend, needs CUDA)
 num_envs: 1
 yaw_range_deg: 15.0     # cube spawn yaw range (+-); see docs/architecture.md, "Slots and insertion"
 render: false
+rewards: rlops           # rlops | paper (Table III as published); envs/rewards.py says what differs
