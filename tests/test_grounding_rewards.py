@@ -1,4 +1,5 @@
 """State variables and operator rewards on cubes placed in known poses in the real simulator."""
+import pytest
 import torch
 
 from conftest import place_cube
@@ -103,8 +104,9 @@ def test_rewards_have_one_column_per_operator_and_the_right_signs(make_operator_
     assert not ok.any()
 
 
-def test_operator_features_show_the_goal_only_to_targeted_operators(make_operator_env):
-    from envs.features import CubeOperatorObservation, POSITION_SCALE
+def test_operator_features_are_the_same_whatever_operator_runs(make_operator_env):
+    """Every head trains on every transition, so the input may depend on the binding only."""
+    from envs.features import LEAD_SCALE, POSITION_SCALE, CubeOperatorObservation, head_inputs
     env, task = make_operator_env("stack")
     td = env.reset()
     features = CubeOperatorObservation(task, 2)
@@ -112,9 +114,52 @@ def test_operator_features_show_the_goal_only_to_targeted_operators(make_operato
     td["binding"] = torch.tensor([[g, c0, c1]])
     s = td["state"]
     goal = s["cube_pos"][0, 1] + torch.tensor([0.0, 0.0, 2 * CUBE_HALF]) - s["cube_pos"][0, 0]
-    for name, sees in (("reach", False), ("lift", False), ("move", False), ("stack", True), ("open", True)):
+    seen = []
+    for name in task.operators:
         td["operator"] = torch.tensor([[task.operators.index(name)]])
-        x = features(td)[0]
-        assert torch.allclose(x[12:15], POSITION_SCALE * (s["cube_pos"][0, 0] - s["tcp_pos"][0]))   # cube - TCP
-        assert bool(x[30]) == sees, name                                                      # has a target
-        assert torch.allclose(x[26:29], POSITION_SCALE * goal if sees else torch.zeros(3), atol=1e-6), name
+        seen.append(features(td)[0])
+    x = seen[0]
+    assert all(torch.equal(x, y) for y in seen)
+    assert torch.allclose(x[15:18], POSITION_SCALE * (s["cube_pos"][0, 0] - s["tcp_pos"][0]))   # cube - TCP
+    assert torch.allclose(x[29:32], POSITION_SCALE * goal, atol=1e-6) and x[33] == 1               # the goal
+    td["state", "target_pos"] = s["tcp_pos"] + torch.tensor([[0.01, 0.0, -0.005]])               # controller lead
+    assert torch.allclose(features(td)[0, 6:9], LEAD_SCALE * torch.tensor([0.01, 0.0, -0.005]), atol=1e-5)
+    reads = dict(zip(task.operators, head_inputs(task)[:, 29:34].all(-1).tolist()))
+    assert reads == {"open": True, "close": False, "reach": False, "lift": False, "move": False,
+                     "stack": True, "insert": True}
+
+
+def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
+    """Scripted STACK scored 7.6 per step holding the cube over its goal and 4.2 once placed and
+    released with the arm withdrawn (Table III); rlops' e11 makes the placed state the optimum."""
+    from envs.rewards import CubeRewards
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    bind, k = torch.tensor([[g, c0, c1]]), task.operators.index("stack")
+    s = td["state"]
+    base = s["cube_pos"][0, 1].clone()
+    hover = td.clone()                                   # held closed 8 mm above its rest, carried slowly
+    hover["state", "cube_pos"][0, 0] = base + torch.tensor([0.0, 0.0, 2 * CUBE_HALF + 0.008])
+    hover["state", "tcp_pos"][0] = hover["state", "cube_pos"][0, 0]
+    hover["state", "cube_linvel"][0, 0] = torch.tensor([0.0, 0.0, -0.06])
+    hover["state", "finger_open"][0] = torch.tensor([0.5, 0.5])
+    hover["state", "contact_cube_finger"][0, 0] = True
+    hover["action"], hover["binding"] = torch.tensor([[0.0, 0.0, -0.3, -1.0]]), bind
+    placed = td.clone()                                  # on top, released, the arm 4 cm above it
+    placed["state", "cube_pos"][0, 0] = base + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    placed["state", "tcp_pos"][0] = placed["state", "cube_pos"][0, 0] + torch.tensor([0.0, 0.0, 0.04])
+    placed["state", "contact_cube_cube"][0, 0, 1] = placed["state", "contact_cube_cube"][0, 1, 0] = True
+    placed["state", "contact_cube_tray"][0, 0] = False
+    placed["state", "finger_open"][0] = torch.tensor([1.0, 1.0])
+    placed["action"], placed["binding"] = torch.tensor([[0.0, 0.0, 0.5, 1.0]]), bind
+    for table, placing_wins in (("rlops", True), ("paper", False)):
+        fn = CubeRewards(task, 2, table)
+        (r_hover, ok_hover), (r_placed, ok_placed) = fn(hover, hover), fn(placed, placed)
+        assert (r_placed[0, k] > r_hover[0, k]) == placing_wins, table
+        assert ok_placed[0, k] and not ok_hover[0, k]
+    touching = placed.clone()                            # a finger still on it: not the task's on_top
+    touching["state", "contact_cube_finger"][0, 0, 0] = True
+    assert not CubeRewards(task, 2)(touching, touching)[1][0, k]
+    with pytest.raises(ValueError, match="env.rewards='table4' is unknown"):
+        CubeRewards(task, 2, "table4")

@@ -91,7 +91,7 @@ def torchrl_losses(actor, critic):
 def test_equals_k_torchrl_sac_losses(fixed_noise):
     torch.manual_seed(0)
     actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
-    ours = MultiOperatorSACLoss(actor, critic, gamma=GAMMA)
+    ours = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, bootstrap_through_task_end=False)   # as SACLoss
     theirs = torchrl_losses(actor, critic)
     data = batch()
     out = ours(data.clone())
@@ -122,6 +122,51 @@ def test_equals_k_torchrl_sac_losses(fixed_noise):
                     [next(key for key in l.actor_network_params.flatten_keys(".").keys() if "trunk.0.weight" in key)].grad
                     for l in theirs)
     assert torch.allclose(actor.trunk[0].weight.grad, trunk_sum, atol=1e-5)
+
+
+def test_operator_heads_bootstrap_through_the_task_end(fixed_noise):
+    """The task's success ends the episode; for an operator it is a time limit, not a terminal state."""
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
+    data = batch()
+    assert data["next", "terminated"].any()
+    never_ends = data.clone()
+    never_ends["next", "terminated"] = torch.zeros_like(data["next", "terminated"])
+    operator = MultiOperatorSACLoss(actor, critic, gamma=GAMMA)
+    task = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, bootstrap_through_task_end=False)
+    q = lambda loss, td: loss(td.clone())["per_operator", "loss_qvalue"]
+    assert torch.allclose(q(operator, data), q(task, never_ends))
+    assert not torch.allclose(q(task, data), q(task, never_ends))
+
+
+def test_bootstrap_reads_the_next_state_under_the_step_binding(fixed_noise):
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
+    loss = MultiOperatorSACLoss(actor, critic, gamma=GAMMA)
+    data = batch()
+    under_step_binding = torch.randn(B, D)
+    with_key = data.clone()
+    with_key["next", "operator_obs_bootstrap"] = under_step_binding
+    swapped = data.clone()
+    swapped["next", "operator_obs"] = under_step_binding
+    q = lambda td: loss(td)["per_operator", "loss_qvalue"]
+    assert torch.allclose(q(with_key), q(swapped)) and not torch.allclose(q(with_key), q(data.clone()))
+
+
+def test_each_head_reads_only_its_columns():
+    torch.manual_seed(0)
+    mask = torch.ones(K, D, dtype=torch.bool)
+    mask[0, -3:] = False                                     # head 0 does not read the last 3 columns
+    actor = MultiHeadActor(D, A, K, hidden=H, head_inputs=mask)
+    critic = MultiHeadCritic(D, A, K, hidden=H, head_inputs=mask)
+    obs, other = torch.randn(B, D), torch.randn(B, D)
+    other[:, :-3] = obs[:, :-3]                              # differs in the masked columns only
+    act = torch.rand(B, K, A) * 2 - 1
+    (loc, _), (loc2, _) = actor(obs), actor(other)
+    q, q2 = critic(obs, act), critic(other, act)
+    assert torch.allclose(loc[:, 0], loc2[:, 0]) and torch.allclose(q[..., 0], q2[..., 0])
+    assert not torch.allclose(loc[:, 1], loc2[:, 1]) and not torch.allclose(q[..., 1], q2[..., 1])
+    assert len(actor.inputs.masks) == 2                      # the trunk runs once per distinct mask
 
 
 def test_soft_target_update_moves_by_tau():

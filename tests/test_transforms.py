@@ -114,3 +114,69 @@ def test_learned_scheduler_learns_from_the_env_episodes():
     wins = int(rollout["next", "terminated"].sum())
     assert wins > 0 and sched.q_values(()).max() > 0                 # the goal's reward reached the table
     assert (rollout["sched_slot"] >= 1).all() and (rollout["sched_schedule"][..., 0] >= 0).all()
+
+
+def test_bootstrap_observation_keeps_the_binding_the_step_was_taken_with():
+    from rlops.examples.lamp_world import lamp_observation
+    env, task = operator_lamp_world(num_envs=1)
+    rollout = env.rollout(40, lamp_policy, break_when_any_done=False)[0]
+    nxt = rollout["next"]
+    switched = (nxt["binding"] != rollout["binding"]).any(-1)
+    assert switched.any() and (~switched).any()
+    assert torch.equal(nxt["operator_obs_bootstrap"][~switched], nxt["operator_obs"][~switched])
+    for t in switched.nonzero().flatten().tolist():     # the next state, seen under the step's binding
+        view = nxt[t:t + 1].clone()
+        view["binding"], view["operator"] = rollout["binding"][t:t + 1], rollout["operator"][t:t + 1]
+        assert torch.equal(nxt["operator_obs_bootstrap"][t:t + 1], lamp_observation(view))
+        assert not torch.equal(nxt["operator_obs_bootstrap"][t], nxt["operator_obs"][t])
+
+
+def test_rechoose_drops_the_previous_schedulers_memory():
+    from rlops.schedulers import FixedScheduler
+    from rlops.transforms import rechoose, schedule_of
+    env, task = operator_lamp_world(num_envs=1)
+    td = env.reset()
+    td = env.step_mdp(env.step(lamp_policy(td)))
+    assert task.operators[int(td["operator"])] == "approach" and int(td["sched_steps"]) == 1
+    schedule = schedule_of(env)
+    schedule.scheduler = FixedScheduler(task, {"approach": 1, "switch": 1}, "switch", timeout=100)
+    kept = env.step_mdp(env.step(lamp_policy(td.clone())))
+    assert task.operators[int(kept["operator"])] == "approach"        # the planner's choice lives on
+    fresh = rechoose(env, td.clone())
+    assert task.operators[int(fresh["operator"])] == "switch" and int(fresh["sched_steps"]) == 0
+    from rlops.examples.lamp_world import lamp_observation
+    assert torch.equal(fresh["operator_obs"], lamp_observation(fresh))      # recomputed for the new binding
+
+
+def test_planner_dead_end_after_steps_without_a_plan():
+    from rlops.schedulers import PlannerScheduler
+    from rlops.symbolic import SymbolicTask
+    from tensordict import TensorDict
+    from envs.factory import CONF_DIR
+    task = SymbolicTask.load(CONF_DIR / "pddl/cubes_domain.pddl", CONF_DIR / "pddl/stack.pddl")
+    hold = dict.fromkeys(task.operators, 1)
+    sched = PlannerScheduler(task, hold, fallback="open", dead_end_steps=20)
+    stuck = torch.zeros(1, len(task.atoms), dtype=torch.bool)            # gripper open, cube0 on nothing
+    stuck[0, task.atoms.index(("openGripper", ("gripper",)))] = True
+    stuck[0, task.atoms.index(("onTable", ("cube1",)))] = True
+    assert sched.planner.plan(stuck[0]) is None
+    td = TensorDict({"predicates": stuck, "is_init": torch.ones(1, 1, dtype=torch.bool)}, [1])
+    for step in range(1, 21):
+        td = sched(td)
+        assert bool(sched.dead_end(td)[0]) == (step == 20), step
+        td["is_init"] = torch.zeros(1, 1, dtype=torch.bool)
+    ok = stuck.clone()
+    ok[0, task.atoms.index(("onTable", ("cube0",)))] = True               # a plan again: the count restarts
+    td["predicates"] = ok
+    assert int(sched(td)["sched_no_plan"]) == 0
+    assert PlannerScheduler(task, hold).dead_end(td) is None              # off unless asked
+
+
+def test_schedule_truncates_dead_ends():
+    from rlops.transforms import schedule_of
+    env, _ = operator_lamp_world(num_envs=2)
+    td = env.reset()
+    schedule_of(env).scheduler.dead_end = lambda memory: torch.tensor([True, False])
+    nxt = env.step(lamp_policy(td))["next"]
+    assert nxt["truncated"].flatten().tolist() == [True, False] and nxt["done"].flatten().tolist() == [True, False]
+    assert not nxt["terminated"].any()

@@ -40,7 +40,7 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> Tens
     (a resumed run keeps its demonstrations), else collected now and saved under the run."""
     D = cfg.demos
     path = Path(D.path) if D.path else run_dir / "demos"
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(D.frames), batch_size=cfg.learner.batch_size)
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(D.frames))
     if (path / META).is_file():
         meta = json.loads((path / META).read_text())
         want = _meta(cfg, obs_dim)

@@ -2,6 +2,9 @@
 (the paper's Algorithm 2), deterministic actions, fixed evaluation seeds.
 
     python -m trainers.evaluate checkpoint=<run_dir> episodes=20 [task=...] [video=true]
+    python -m trainers.evaluate checkpoint=bench/policies/stack.pt episodes=50 seed=7   # an exported policy
+
+Chained episodes have the task's own length (``conf/task/<task>.yaml``), whatever the training used.
 
 Last line: ``chained_success=<x>``.
 """
@@ -49,6 +52,16 @@ def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed
     return out
 
 
+def task_config(name: str):
+    """The task as ``conf/task/<name>.yaml`` defines it: chained evaluation runs the task's own
+    episode length, however long the training episodes were."""
+    path = CONF_DIR / "task" / f"{name}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in path.parent.glob("*.yaml")))
+        raise ValueError(f"unknown task {name!r}; choose one of {known}")
+    return OmegaConf.load(path)
+
+
 def load_actor(state: dict, cfg) -> MultiHeadActor:
     m = state["models"]["actor"]
     obs_dim = m["inputs.masks"].shape[1]
@@ -65,7 +78,7 @@ def main(cfg: DictConfig) -> float:
         raise ValueError("checkpoint=<run_dir or checkpoint.pt> is required")
     state = ckpt.load(cfg.checkpoint)
     train_cfg = OmegaConf.create(state["config"])
-    task_cfg = OmegaConf.load(CONF_DIR / f"task/{cfg.task}.yaml") if cfg.task else train_cfg.task
+    task_cfg = task_config(cfg.task or train_cfg.task.name)
     env_cfg = OmegaConf.merge(train_cfg.env, {"num_envs": 1, "render": bool(cfg.video)})
     env, task = make_env(task_cfg, env_cfg, planner_config(), train_cfg.operators, seed=cfg.seed)
     actor = load_actor(state, train_cfg)

@@ -163,7 +163,7 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     policy = operator_policy(actor)
     storage = (LazyMemmapStorage(cfg.buffer.size, scratch_dir=run_dir / "buffer") if cfg.buffer.storage == "memmap"
                else LazyTensorStorage(cfg.buffer.size))
-    buffer = TensorDictReplayBuffer(storage=storage, batch_size=L.batch_size)
+    buffer = TensorDictReplayBuffer(storage=storage)
     demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + 10**6), task, obs_dim, run_dir)
              if cfg.demos.frames else None)
     sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)

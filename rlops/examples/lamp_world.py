@@ -84,11 +84,21 @@ def lamp_rewards(td: TensorDictBase, next_td: TensorDictBase):
     return torch.stack([-dist, lit.float()], -1), torch.stack([dist < NEAR, lit], -1)
 
 
+def lamp_observation(td: TensorDictBase) -> torch.Tensor:
+    """Binding-relative policy input ``[B, 2]``: offset to the bound lamp, whether it is lit."""
+    lamp = td["binding"][:, 0].clamp(min=0)
+    obs = td["observation"]
+    rows = torch.arange(lamp.shape[0])
+    return torch.stack([LAMPS[lamp] - obs[:, 0], obs[rows, 1 + lamp]], -1)
+
+
 def operator_lamp_world(num_envs: int = 2, scheduler: str = "planner", seed: int = 0):
     task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
     hold = {"approach": 1, "switch": 1}
     sched = make_scheduler(scheduler, task, hold, timeout=20, seed=seed)
-    return operator_env(LampWorld(num_envs, seed=seed), task, lamp_predicates, lamp_rewards, hold, sched), task
+    env = operator_env(LampWorld(num_envs, seed=seed), task, lamp_predicates, lamp_rewards, hold, sched,
+                       lamp_observation, 2)
+    return env, task
 
 
 def lamp_policy(td: TensorDictBase) -> TensorDictBase:
