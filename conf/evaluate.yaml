@@ -1,6 +1,9 @@
 # python -m trainers.evaluate checkpoint=<run_dir> episodes=20
+defaults:
+  - task: null          # default: the task the checkpoint was trained on; task=insert reuses its operators there
+  - _self_
+
 checkpoint: null
-task: null              # default: the task the checkpoint was trained on; e.g. task=insert
 episodes: 20
 operator_trials: 10
 seed: 1000

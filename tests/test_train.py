@@ -54,6 +54,29 @@ def test_evaluate_prints_chained_success(short_run, tmp_path):
     assert last.startswith("chained_success=") and 0.0 <= float(last.split("=")[1]) <= 1.0
 
 
+def test_evaluate_on_another_task_reuses_the_operators(short_run, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={short_run}", "task=insert",
+                          "episodes=1", "operator_trials=1", f"hydra.run.dir={tmp_path}"], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.strip().splitlines()[-1].startswith("chained_success=")
+    assert "success/stack=" not in out.stdout          # one cube: INSERT has no stack to try
+
+
+def test_exported_policy_is_small_and_evaluates_like_the_run(short_run, tmp_path):
+    policy = tmp_path / "policy.pt"
+    out = subprocess.run([sys.executable, "-m", "trainers.export", f"checkpoint={short_run}", f"out={policy}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(policy, weights_only=True)
+    assert set(state["models"]) == {"actor"} and "optim" not in state and policy.stat().st_size < 2_000_000
+    runs = [subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={c}", "episodes=1",
+                            "operator_trials=1", "seed=77", f"hydra.run.dir={tmp_path}"],
+                           capture_output=True, text=True, timeout=600) for c in (policy, short_run)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr[-3000:]
+    assert runs[0].stdout.strip().splitlines()[-3:] == runs[1].stdout.strip().splitlines()[-3:]
+
+
 def test_resume_continues_where_the_run_stopped(tmp_path):
     run_dir = tmp_path / "resumable"
     args = ["collector.frames=800", "eval.every_frames=100000"]
@@ -146,7 +169,7 @@ def test_ray_collector_trains_locally(tmp_path):
 
 def test_unknown_algorithm_is_named(tmp_path):
     out = subprocess.run(train_cmd(tmp_path, "algo=dqn"), capture_output=True, text=True, timeout=300)
-    assert out.returncode != 0 and "algo='dqn' is unknown; choose one of sacx, sac, bc" in out.stderr
+    assert out.returncode != 0 and "algo='dqn' is unknown; choose one of sacx, sac, bc, dagger" in out.stderr
 
 
 def test_runs_notebook_plots_the_short_run(short_run, monkeypatch):

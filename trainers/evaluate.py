@@ -78,7 +78,7 @@ def main(cfg: DictConfig) -> float:
         raise ValueError("checkpoint=<run_dir or checkpoint.pt> is required")
     state = ckpt.load(cfg.checkpoint)
     train_cfg = OmegaConf.create(state["config"])
-    task_cfg = task_config(cfg.task or train_cfg.task.name)
+    task_cfg = cfg.task if cfg.get("task") else task_config(train_cfg.task.name)
     env_cfg = OmegaConf.merge(train_cfg.env, {"num_envs": 1, "render": bool(cfg.video)})
     env, task = make_env(task_cfg, env_cfg, planner_config(), train_cfg.operators, seed=cfg.seed)
     actor = load_actor(state, train_cfg)
