@@ -22,6 +22,7 @@ from pathlib import Path
 import torch
 from pddl.logic.base import And, ExistsCondition, ForallCondition, Not, Or
 from pddl.logic.predicates import EqualTo, Predicate
+from pddl.logic.terms import Variable
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
@@ -42,6 +43,28 @@ def _error(path, text: str, what: str, name: str, fix: str) -> PDDLError:
     line = _line_of(text, name)
     where = f"{path}:{line}" if line else str(path)
     return PDDLError(f"{where}: {what} {name!r}; {fix}")
+
+
+def _declared_twice(path, text: str, pattern: str, what: str, fix: str) -> None:
+    """Names matched by ``pattern`` (group 1) must be unique: the ``pddl`` library keeps two
+    declarations of one name without a word."""
+    seen = {}
+    for m in re.finditer(pattern, text):
+        name, line = m.group(1), text.count("\n", 0, m.start()) + 1
+        if name in seen:
+            raise PDDLError(f"{path}:{line}: {what} {name!r} is declared twice (lines {seen[name]} and {line}); {fix}")
+        seen[name] = line
+
+
+def _predicates_block(text: str) -> str:
+    """The domain's ``(:predicates ...)`` block, blanked elsewhere so offsets (and lines) stay the file's."""
+    start = text.find("(:predicates")
+    depth = 0
+    for i in range(max(start, 0), len(text) if start >= 0 else 0):
+        depth += {"(": 1, ")": -1}.get(text[i], 0)
+        if depth == 0:
+            return re.sub(r"[^\n]", " ", text[:start]) + text[start:i]
+    return ""
 
 
 def _parse(parser, path: Path, kind: str):
@@ -118,16 +141,23 @@ class SymbolicTask:
         preds = {q.name: len(q.terms) for q in d.predicates}
         types = set(d.types) | {"object"}
 
-        def walk(f):
+        def walk(f, bound=frozenset()):
+            """Predicates of a formula, each with the variables its quantifiers bind."""
             if isinstance(f, (And, Or)):
                 for o in f.operands:
-                    yield from walk(o)
+                    yield from walk(o, bound)
             elif isinstance(f, Not):
-                yield from walk(f.argument)
+                yield from walk(f.argument, bound)
             elif isinstance(f, (ForallCondition, ExistsCondition)):
-                yield from walk(f.condition)
-            elif isinstance(f, Predicate):
-                yield f
+                yield from walk(f.condition, bound | {v.name for v in f.variables})
+            elif isinstance(f, (Predicate, EqualTo)):
+                yield f, bound
+
+        _declared_twice(dpath, dtext, r"\(:action\s+([^\s()]+)", "action", "rename or remove one of them")
+        _declared_twice(dpath, _predicates_block(dtext), r"\(([^\s():?][^\s()]*)", "predicate",
+                        "remove one of the declarations")
+        if not d.actions:
+            raise PDDLError(f"{dpath}: the domain declares no action; add at least one (:action ...)")
 
         for q in d.predicates:
             for t in q.terms:
@@ -140,7 +170,16 @@ class SymbolicTask:
                     if tag not in types:
                         raise _error(dpath, dtext, f"action {a.name!r} uses the undefined type", tag,
                                      "declare it under :types")
-            for f in itertools.chain(walk(a.precondition), walk(a.effect)):
+            params = {v.name for v in a.parameters}
+            for f, bound in itertools.chain(walk(a.precondition), walk(a.effect)):
+                terms = (f.left, f.right) if isinstance(f, EqualTo) else f.terms
+                for t in terms:
+                    if isinstance(t, Variable) and t.name not in params | bound:
+                        raise _error(dpath, dtext, f"action {a.name!r} uses ?{t.name}, which is neither one of "
+                                     f"its parameters ({', '.join('?' + str(p) for p in sorted(params))}) nor "
+                                     "quantified:", f"?{t.name}", "add it to :parameters or bind it with forall")
+                if isinstance(f, EqualTo):
+                    continue
                 if f.name not in preds:
                     raise _error(dpath, dtext, f"action {a.name!r} uses the undefined predicate", f.name,
                                  f"declare it under :predicates (declared: {', '.join(sorted(preds))})")
@@ -152,7 +191,7 @@ class SymbolicTask:
             for tag in c.type_tags:
                 if tag not in types:
                     raise _error(ppath, ptext, "object of the undefined type", tag, "use a type of the domain")
-        for f in itertools.chain(p.init, walk(p.goal)):
+        for f in itertools.chain(p.init, (f for f, _ in walk(p.goal) if isinstance(f, Predicate))):
             if f.name not in preds:
                 raise _error(ppath, ptext, "undefined predicate", f.name, "use a predicate of the domain")
             if len(f.terms) != preds[f.name]:

@@ -141,3 +141,31 @@ def test_unreachable_goal_is_an_error_not_a_hang(tmp_path):
 def test_missing_file():
     with pytest.raises(PDDLError, match="no such PDDL file"):
         SymbolicTask.load(DOMAIN, PDDL / "nope.pddl")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("  (:action close", "  (:action open\n    :parameters (?g - gripper)\n    :precondition (openGripper ?g)\n"
+      "    :effect (not (openGripper ?g)))\n\n  (:action close"),
+     r"d\.pddl:28: action 'open' is declared twice \(lines 22 and 28\)"),
+    (("    (lifted ?b - block)\n", "    (lifted ?b - block)\n    (lifted ?b - block)\n"),
+     r"d\.pddl:17: predicate 'lifted' is declared twice \(lines 16 and 17\)"),
+    (("(and (openGripper ?g) (graspable ?g ?b) (onTable ?b)\n", "(and (openGripper ?g) (graspable ?g ?z) (onTable ?b)\n"),
+     r"d\.pddl:30: action 'close' uses \?z, which is neither one of its parameters \(\?b, \?g\) nor quantified"),
+    ((":effect (openGripper ?g))", ":effect (openGripper ?h))"),
+     r"d\.pddl:\d+: action 'open' uses \?h, which is neither"),
+    (("(not (= ?b ?t)) (not (openGripper ?g))", "(not (= ?b ?u)) (not (openGripper ?g))"),
+     r"action 'open' uses \?u"),
+])
+def test_what_the_pddl_library_lets_through_is_named(tmp_path, edit, message):
+    text = DOMAIN.read_text()
+    assert text.count(edit[0]) >= 1
+    d, p = write(tmp_path, text.replace(edit[0], edit[1], 1))
+    with pytest.raises(PDDLError, match=message):
+        SymbolicTask.load(d, p)
+
+
+def test_a_domain_without_actions_is_refused(tmp_path):
+    text = DOMAIN.read_text()
+    d, p = write(tmp_path, text[:text.index("  (:action open")] + ")")
+    with pytest.raises(PDDLError, match="the domain declares no action"):
+        SymbolicTask.load(d, p)
