@@ -12,8 +12,11 @@ simulates all ``num_envs`` scenes. Either way the output is one batched TensorDi
 """
 from __future__ import annotations
 
+import logging
+
 import gymnasium as gym
 import torch
+from mani_skill.utils.logging_utils import logger as maniskill_logger
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
@@ -22,6 +25,24 @@ from envs import constants as C
 from envs.tray import GOALS
 
 TASK_IDS = {goal: f"Tray{goal.capitalize()}-v1" for goal in GOALS}
+
+
+class _OnceOnly(logging.Filter):
+    """ManiSkill warns that the CUDA render device is missing once per env built; on a CPU-only
+    machine that is one fact, so it is shown once per process."""
+
+    def __init__(self, fragment: str):
+        super().__init__()
+        self.fragment, self.shown = fragment, False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if self.fragment not in record.getMessage():
+            return True
+        shown, self.shown = self.shown, True
+        return not shown
+
+
+maniskill_logger.addFilter(_OnceOnly("CUDA device was not found"))
 
 
 class ManiSkillEnv(EnvBase):

@@ -185,3 +185,12 @@ def test_bad_config_values_are_refused_clearly(kwargs, message):
 def test_gpu_backend_without_cuda_says_so():
     with pytest.raises(ValueError, match="needs a CUDA GPU"):
         ManiSkillEnv("stack", backend="gpu")
+
+
+def test_missing_cuda_render_device_is_reported_once():
+    import subprocess
+    import sys
+    code = "from envs.maniskill_env import ManiSkillEnv\nfor n in (2, 1): ManiSkillEnv(num_envs=n).close()"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stderr.count("CUDA device was not found") == 1
