@@ -3,7 +3,8 @@
     python -m envs.demo task=stack episodes=20 seed=0 [video=true] [scheduler=uniform]
 
 Prints each episode's operator sequence and outcome, each operator's success over its runs (each
-run starts where the scheduler found its preconditions true) and, as its last line,
+run starts where the scheduler found its preconditions true; runs the planner superseded before
+their success test held are counted apart, see ``rlops.stats``) and, as its last line,
 ``success_rate=<x> episodes=<n>``. ``video=true`` writes an mp4 of the first episode.
 """
 from __future__ import annotations
@@ -21,6 +22,7 @@ from tqdm import tqdm
 from envs.factory import CONF_DIR, make_env
 from envs.scripted import ScriptedOperators
 from rlops.stats import OperatorStats
+from rlops.transforms import schedule_of
 
 
 def run_episode(env, policy, task, stats: OperatorStats | None = None, frames: list | None = None):
@@ -55,7 +57,8 @@ def main(cfg: DictConfig) -> float:
     env, task = make_env(cfg.task, env_cfg, cfg.scheduler, cfg.operators, seed=cfg.seed)
     policy = ScriptedOperators(task, env.base_env.num_cubes)
     out_dir = Path(HydraConfig.get().runtime.output_dir)
-    wins, stats = 0, OperatorStats(task.operators)
+    timeouts = schedule_of(env).scheduler.timeout
+    wins, stats = 0, OperatorStats(task.operators, timeouts)
     bar = tqdm(range(cfg.episodes), desc=f"{cfg.task.name}", file=sys.stderr)
     for ep in bar:
         frames = [] if (cfg.video and ep == 0) else None
@@ -70,8 +73,9 @@ def main(cfg: DictConfig) -> float:
     env.close()
     for name, row in stats.summary().items():
         if row["runs"]:
-            print(f"operator {name}: runs={row['runs']:.0f} success_rate={row['success_rate']:.3f} "
-                  f"mean_steps={row['mean_steps']:.1f}")
+            rate = "superseded" if row["superseded"] == row["runs"] else f"{row['success_rate']:.3f}"
+            print(f"operator {name}: runs={row['runs']:.0f} success_rate={rate} "
+                  f"superseded={row['superseded']:.0f} mean_steps={row['mean_steps']:.1f}")
     rate = wins / cfg.episodes
     print(f"success_rate={rate:.3f} episodes={cfg.episodes}")
     return rate

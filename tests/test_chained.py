@@ -76,6 +76,8 @@ def test_demo_main_job_prints_the_success_rate(tmp_path):
     lines = out.stdout.strip().splitlines()
     assert lines[-1].startswith("success_rate=") and lines[-1].endswith("episodes=2")
     assert any(line.startswith("episode 0:") and "reach(cube0" in line for line in lines)
+    lift = next(line for line in lines if line.startswith("operator lift:"))
+    assert "superseded=" in lift and "success_rate=0.000" not in lift    # the planner moves on at 1 cm
 
 
 def test_demo_refuses_a_hydra_typo_clearly():

@@ -180,3 +180,24 @@ def test_schedule_truncates_dead_ends():
     nxt = env.step(lamp_policy(td))["next"]
     assert nxt["truncated"].flatten().tolist() == [True, False] and nxt["done"].flatten().tolist() == [True, False]
     assert not nxt["terminated"].any()
+
+
+def test_operator_stats_count_superseded_runs_apart():
+    from rlops.stats import OperatorStats
+    stats = OperatorStats(["a", "b"], timeouts=[5, 5])
+    no = torch.zeros(1, 2, dtype=torch.bool)
+    a_ok = torch.tensor([[True, False]])
+
+    def run(op, steps, success_at=None):
+        for t in range(steps):
+            stats.update(torch.tensor([op]), torch.tensor([t == 0]), a_ok if t == success_at else no)
+
+    run(1, 1)                 # the first update only opens a run
+    run(0, 3)                 # moved on after 3 steps without success: superseded
+    run(0, 5)                 # ran to its time-out: failed
+    run(0, 4, success_at=2)   # succeeded
+    run(1, 1)
+    stats.close()
+    a = stats.summary()["a"]
+    assert a["runs"] == 3 and a["superseded"] == 1 and a["success_rate"] == 0.5
+    assert OperatorStats(["a"]).summary()["a"]["superseded"] == 0
