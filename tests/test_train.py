@@ -180,3 +180,23 @@ def test_runs_notebook_plots_the_short_run(short_run, monkeypatch):
     nb = nbformat.read(path, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3").execute()
     assert sum(o.get("output_type") == "display_data" for c in nb.cells for o in c.get("outputs", [])) >= 2
+
+
+def test_every_collector_worker_starts_from_its_own_seed():
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.train import make_collector, worker_seeds
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["collector.kind=multisync", "collector.workers=2",
+                                          "collector.frames_per_batch=4", "collector.warmup_frames=0"])
+    assert worker_seeds(cfg, 300) == [300, 300 + 10**7]
+
+    def first_cubes():
+        collector = make_collector(cfg, None, 0, 4)
+        batch = next(iter(collector))
+        collector.shutdown()
+        return batch["state", "cube_pos"][:, 0]                    # each worker's first state
+
+    first, again = first_cubes(), first_cubes()
+    assert not torch.allclose(first[0], first[1])                  # the workers' starts differ
+    assert torch.allclose(first, again)                            # and are reproducible

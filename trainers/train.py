@@ -69,15 +69,25 @@ def check_config(cfg):
                          f"(got collector.kind={cfg.collector.kind})")
 
 
+WORKER_SEED_STRIDE = 10**7     # worker i's envs are seeded this far apart, so workers never share starts
+
+
+def worker_seeds(cfg, frames: int) -> list[int]:
+    """One seed per env process: the run's seed plus the (online) frame count the collector starts
+    from, then ``WORKER_SEED_STRIDE`` apart per worker; reproducible, and distinct across workers."""
+    workers = 1 if cfg.collector.kind == "single" else cfg.collector.workers
+    return [cfg.seed + frames + WORKER_SEED_STRIDE * i for i in range(workers)]
+
+
 def make_collector(cfg, policy, frames: int, remaining: int):
-    """The configured TorchRL collector, its envs seeded by the (online) frame count it starts from."""
+    """The configured TorchRL collector, each worker's envs seeded by ``worker_seeds``."""
     C = cfg.collector
-    make = partial(env_factory, cfg, 1, cfg.seed + frames)
+    makes = [partial(env_factory, cfg, 1, seed) for seed in worker_seeds(cfg, frames)]
     warmup = 0 if cfg.algo == "bc" else max(C.warmup_frames - frames, 0)   # bc collects demonstrations only
     kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
                   init_random_frames=warmup)
     if C.kind == "multisync":
-        return MultiSyncCollector([make] * C.workers, policy, **kwargs)
+        return MultiSyncCollector(makes, policy, **kwargs)
     if C.kind == "ray":      # synchronous: each batch holds one rollout of every Ray collector
         try:
             import ray  # noqa: F401
@@ -85,9 +95,9 @@ def make_collector(cfg, policy, frames: int, remaining: int):
             raise ImportError("collector.kind=ray needs Ray: pip install -e '.[ray]'") from None
         from torchrl.collectors.distributed import RayCollector
         ray_init = {k: v for k, v in C.ray_init.items() if v is not None}
-        return RayCollector([make], policy, num_collectors=C.workers, sync=True, collector_class=Collector,
+        return RayCollector(makes, policy, num_collectors=C.workers, sync=True, collector_class=Collector,
                             remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init, **kwargs)
-    return Collector(make, policy, **kwargs)
+    return Collector(makes[0], policy, **kwargs)
 
 
 def make_learner(cfg, task, obs_dim: int, act_dim: int):
@@ -186,6 +196,8 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     relabel = ScriptedLabels(task, cfg.task.num_cubes) if cfg.algo == "dagger" else None
     learning_starts = demo_frames + (L.batch_size if cfg.algo == "bc" else C.warmup_frames)
     collector = make_collector(cfg, acting, frames - demo_frames, remaining)
+    with (run_dir / "run.txt").open("a") as f:      # every collector start, so a resumed run's seeds are known too
+        f.write(f"collector_seeds@{frames}={','.join(map(str, worker_seeds(cfg, frames - demo_frames)))}\n")
     scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
     if state is not None and "scheduler" in state:
         scheduler.load_learned_state(state["scheduler"])
