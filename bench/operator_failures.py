@@ -1,0 +1,94 @@
+"""Why an operator fails alone: Algorithm 2 trials of a learned head and of the scripted operator
+from the same starts (the scripted operators bring both to the trial's start), with the bound
+cube's final offset from its goal, its height, tilt, finger contact and the last gripper action.
+
+    python bench/operator_failures.py checkpoint=runs/<run> operator=insert trials=20 seed=4000
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import torch
+from omegaconf import OmegaConf
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from envs.factory import make_env, planner_config
+from envs.grounding import CubeBinding, rest_point
+from envs.scripted import ScriptedOperators
+from rlops.evaluation import single_operator_trial
+from trainers import checkpoint as ckpt
+from trainers.evaluate import load_actor, task_config
+from trainers.policy import operator_policy
+
+
+class Recorder:
+    """Wraps a policy and keeps the last tensordict it acted on."""
+
+    def __init__(self, policy):
+        self.policy, self.last = policy, None
+
+    def __call__(self, td):
+        self.last = self.policy(td)
+        return self.last
+
+
+class LearnedFor:
+    """The learned head for operator ``op``, the scripted operators for the others."""
+
+    def __init__(self, op: int, learned, scripted):
+        self.op, self.learned, self.scripted = op, learned, scripted
+
+    def __call__(self, td):
+        mine = td["operator"].reshape(-1) == self.op
+        if not mine.any():
+            return self.scripted(td)
+        action = self.learned(td.clone())["action"]
+        td = self.scripted(td)
+        td["action"] = torch.where(mine.unsqueeze(-1), action, td["action"])
+        return td
+
+
+def describe(td, binding: CubeBinding) -> str:
+    s = td["state"]
+    blk, tgt = binding(td["binding"])
+    b = int(blk[0].clamp(min=0))
+    cube, goal = s["cube_pos"][0, b], rest_point(s, tgt)[0]
+    w, x, y, _ = s["cube_quat"][0, b].tolist()
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
+    xy, dz = (cube - goal)[:2].norm().item() * 1000, (cube - goal)[2].item() * 1000
+    touch = int(s["contact_cube_finger"][0, b].sum())
+    return (f"xy_err={xy:5.1f}mm dz={dz:6.1f}mm tilt={tilt:4.1f}deg fingers_touching={touch} "
+            f"finger_open={s['finger_open'][0].mean():.2f} grip_action={float(td['action'][0, 3]):+.2f}")
+
+
+def main():
+    args = OmegaConf.from_cli(sys.argv[1:])
+    state = ckpt.load(args.checkpoint)
+    cfg = OmegaConf.create(state["config"])
+    seed, trials = int(args.get("seed", 4000)), int(args.get("trials", 20))
+    env, task = make_env(task_config(cfg.task.name), cfg.env, planner_config(), cfg.operators, seed=seed)
+    op = task.operators.index(args.operator)
+    binding = CubeBinding(task, env.base_env.num_cubes)
+    learned = operator_policy(load_actor(state, cfg))
+    scripted = ScriptedOperators(task, env.base_env.num_cubes)
+    results = {}
+    for name, policy in (("learned", LearnedFor(op, learned, scripted)), ("scripted", scripted)):
+        env.set_seed(seed)
+        rec, rows = Recorder(policy), []
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            for _ in range(trials):
+                ok = single_operator_trial(env, rec, op)
+                rows.append((ok, describe(rec.last, binding) if rec.last is not None else ""))
+        results[name] = rows
+    env.close()
+    for i, (mine, theirs) in enumerate(zip(results["learned"], results["scripted"])):
+        print(f"trial {i:2d} learned={str(mine[0]):5s} {mine[1]}")
+        print(f"         scripted={str(theirs[0]):5s} {theirs[1]}")
+    for name, rows in results.items():
+        done = [ok for ok, _ in rows if ok is not None]
+        print(f"{name}_success={sum(done) / max(len(done), 1):.3f} trials={len(done)}")
+
+
+if __name__ == "__main__":
+    main()
