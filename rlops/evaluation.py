@@ -7,13 +7,22 @@ from rlops.schedulers import FixedScheduler
 from rlops.transforms import rechoose, schedule_of
 
 
+NEVER = 10**9     # steps: the trial's scheduler neither times out nor moves on by itself
+
+
 @torch.no_grad()
 def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
     """Run env 0 under its own scheduler until it chooses ``op`` or ``op``'s preconditions have held
-    (some ground variant applicable) for ``settle`` steps in a row, then run ``op`` alone, bound to
-    an applicable variant; True if its success test holds (for its hold time) within its time-out,
-    None if neither happened. ``settle`` skips states where the preconditions hold only for an
-    instant (the gripper commanded closed, its fingers still open)."""
+    (some ground variant applicable) for ``settle`` steps in a row, then run ``op`` alone; True if
+    its success test holds (for its hold time) within its time-out, None if neither happened.
+    ``settle`` skips states where the preconditions hold only for an instant (the gripper commanded
+    closed, its fingers still open).
+
+    The trial keeps one binding throughout: the scheduler's own when it chose ``op`` (the objects
+    the task binds it to), else an applicable variant chosen afresh (handed the other operator's
+    memory, a scheduler keeps that operator running). A scheduler that chose again once ``op``'s
+    symbolic effect held would rebind it to another object before its (stricter) success test
+    could hold: lift's effect holds at 1 cm, its success asks 4 cm for 6 steps."""
     schedule = schedule_of(env)
     scheduler = schedule.scheduler
     task = scheduler.task
@@ -22,10 +31,12 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
         of_op, held = task.variant_op == op, 0
         for _ in range(10**6):
             held = held + 1 if (task.applicable(td["predicates"][:1].cpu())[0] & of_op).any() else 0
-            if held >= settle or int(td["operator"][0]) == op:
-                schedule.scheduler = FixedScheduler(task, dict(zip(task.operators, scheduler.hold.tolist())),
-                                                    task.operators[op], timeout=10**9)
-                td = rechoose(env, td)
+            chosen = int(td["operator"][0]) == op
+            if held >= settle or chosen:
+                schedule.scheduler = FixedScheduler(task, dict.fromkeys(task.operators, NEVER),
+                                                    task.operators[op], timeout=NEVER)
+                if not chosen:
+                    td = rechoose(env, td)
                 for _ in range(int(scheduler.timeout[op])):
                     td = env.step(policy(td))
                     if td["next", "operator_success"][0, op]:

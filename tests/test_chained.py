@@ -84,3 +84,19 @@ def test_demo_refuses_a_hydra_typo_clearly():
     out = run_demo("task=stak", "episodes=1")
     assert out.returncode != 0
     assert "stak" in out.stderr and "Available options" in out.stderr
+
+
+def test_an_operator_alone_keeps_its_binding_until_its_success_test(make_operator_env):
+    """Lift's effect (lifted) holds at 1 cm, its success test asks 4 cm for 6 steps: a trial whose
+    scheduler chose again at the effect rebound lift to the other cube and failed."""
+    env, task = make_operator_env("stack", seed=4000)
+    scripted = ScriptedOperators(task, env.base_env.num_cubes)
+    lift, seen = task.operators.index("lift"), []
+
+    def policy(td):
+        if int(td["operator"]) == lift:
+            seen.append(tuple(td["binding"][0, :2].tolist()))
+        return scripted(td)
+
+    assert single_operator_trial(env, policy, lift) is True
+    assert len(seen) > 6 and len(set(seen)) == 1
