@@ -70,6 +70,7 @@ def check_config(cfg):
 
 
 WORKER_SEED_STRIDE = 10**7     # worker i's envs are seeded this far apart, so workers never share starts
+DEMO_SEED_OFFSET = 10**6       # the demonstrations' env is seeded apart from the learner's
 
 
 def worker_seeds(cfg, frames: int) -> list[int]:
@@ -174,7 +175,7 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     storage = (LazyMemmapStorage(cfg.buffer.size, scratch_dir=run_dir / "buffer") if cfg.buffer.storage == "memmap"
                else LazyTensorStorage(cfg.buffer.size))
     buffer = TensorDictReplayBuffer(storage=storage)
-    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + 10**6), task, obs_dim, run_dir)
+    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir)
              if cfg.demos.frames else None)
     sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)
     demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
