@@ -3,6 +3,7 @@ from the same starts (the scripted operators bring both to the trial's start), w
 cube's final offset from its goal, its height, tilt, finger contact and the last gripper action.
 
     python bench/operator_failures.py checkpoint=runs/<run> operator=insert trials=20 seed=4000
+    python bench/operator_failures.py ... starts=learned   # the learned heads bring both to the start
 """
 from __future__ import annotations
 
@@ -73,7 +74,8 @@ def main():
     learned = operator_policy(load_actor(state, cfg))
     scripted = ScriptedOperators(task, env.base_env.num_cubes)
     results = {}
-    for name, policy in (("learned", LearnedFor(op, learned, scripted)), ("scripted", scripted)):
+    upstream = learned if args.get("starts", "scripted") == "learned" else scripted
+    for name, policy in (("learned", LearnedFor(op, learned, upstream)), ("scripted", LearnedFor(op, scripted, upstream))):
         env.set_seed(seed)
         rec, rows = Recorder(policy), []
         with set_exploration_type(ExplorationType.DETERMINISTIC):

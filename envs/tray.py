@@ -396,13 +396,14 @@ def on_top(s, i: int, j: int) -> torch.Tensor:
 
 def seated(s) -> torch.Tensor:
     """[B, N, S]: cube i sits in slot k: centred within SLOT_XY, flat (tilt under SEAT_TILT_DEG),
-    its lowest corner within SEAT_BOTTOM of the slot floor, and released by the fingers."""
+    its lowest corner within SEAT_BOTTOM of the slot floor, and released by the fingers. A cube is
+    flat on any of its faces: one that rolled 90 degrees in the grasp seats as well."""
     p, q = s["cube_pos"], s["cube_quat"]
     w, x, y, z = q.unbind(-1)
-    # cube z axis in the world: third column of the rotation matrix of q (wxyz)
-    up = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1).abs()
-    flat = up[..., 2] > math.cos(math.radians(C.SEAT_TILT_DEG))
-    lowest = p[..., 2] - CUBE_HALF * up.sum(-1)                               # [B, N]
+    # world z component of each cube axis: the third row of the rotation matrix of q (wxyz)
+    vertical = torch.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1).abs()
+    flat = vertical.max(-1).values > math.cos(math.radians(C.SEAT_TILT_DEG))
+    lowest = p[..., 2] - CUBE_HALF * vertical.sum(-1)                         # [B, N]
     slots = s["slot_pos"]
     centred = (p[:, :, None, :2] - slots[:, None, :, :2]).norm(dim=-1) < C.SLOT_XY
     down = lowest[:, :, None] - slots[:, None, :, 2] < C.SEAT_BOTTOM

@@ -194,3 +194,24 @@ def test_missing_cuda_render_device_is_reported_once():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stderr.count("CUDA device was not found") == 1
+
+
+def test_a_cube_is_seated_on_any_face():
+    """A cube that rolled 90 degrees in the grasp sits flat in the slot like an upright one; the
+    seating test once read only the cube's own z axis and called it tilted by 90 degrees."""
+    import math
+    from envs.tray import CUBE_HALF, seated
+    slot = torch.tensor([[[0.075, 0.0, -0.01]]])
+    at = slot + torch.tensor([0.0005, 0.0, CUBE_HALF])
+
+    def state(angle_deg, axis):
+        h = math.radians(angle_deg) / 2
+        q = torch.tensor([math.cos(h), *(math.sin(h) * torch.tensor(axis, dtype=torch.float32)).tolist()])
+        return {"cube_pos": at, "cube_quat": q.view(1, 1, 4), "slot_pos": slot,
+                "contact_cube_finger": torch.zeros(1, 1, 2, dtype=torch.bool)}
+
+    assert seated(state(0, [1, 0, 0]))[0, 0, 0]
+    assert seated(state(90, [1, 0, 0]))[0, 0, 0] and seated(state(-90, [0, 1, 0]))[0, 0, 0]
+    assert seated(state(90, [0, 0, 1]))[0, 0, 0]                       # yaw by a quarter turn
+    assert not seated(state(10, [1, 0, 0]))[0, 0, 0]                   # tilted on the lead-in
+    assert not seated(state(80, [0, 1, 0]))[0, 0, 0]
