@@ -40,7 +40,7 @@ class ScriptedOperators(TensorDictModuleBase):
         self.tcp_floor = WORKSPACE_LOW[2] + ClampedEEPosControllerConfig.overshoot_margin
 
     def _toward(self, goal, tcp, gain=None):
-        return ((goal - tcp) / EE_STEP * (gain or self.gain)).clamp(-1, 1)
+        return ((goal - tcp) / EE_STEP * (self.gain if gain is None else gain)).clamp(-1, 1)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         s = td["state"]

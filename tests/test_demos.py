@@ -78,6 +78,8 @@ def test_scripted_labels_replace_the_acted_actions(make_operator_env):
     from envs.scripted import ScriptedOperators
     env, task = make_operator_env("stack")
     rollout = env.rollout(5)                                         # random actions
+    rollout = torch.cat([rollout, rollout], 1)                       # more than one row ...
+    rollout["operator"][..., 0] = task.operators.index("stack")      # ... with the placing operator
     labels = ScriptedLabels(task, 2)(rollout.clone())["action"]
     expert = ScriptedOperators(task, 2)(rollout.reshape(-1).clone())["action"].reshape(labels.shape)
     assert torch.equal(labels, expert) and not torch.equal(labels, rollout["action"])
