@@ -7,6 +7,15 @@ from rlops.schedulers import FixedScheduler
 from rlops.transforms import rechoose, schedule_of
 
 
+def _variant_on(task, op: int, binding: torch.Tensor, preds: torch.Tensor) -> int | None:
+    """A ground variant of ``op`` on the objects of ``binding`` (positions the variant has), an
+    applicable one first; None if ``op`` has none on them."""
+    args = task.variant_args
+    same = (task.variant_op == op) & ((args == binding) | (args < 0)).all(-1)
+    ranked = (same & task.applicable(preds[None])[0]).nonzero().flatten().tolist() + same.nonzero().flatten().tolist()
+    return ranked[0] if ranked else None
+
+
 NEVER = 10**9     # steps: the trial's scheduler neither times out nor moves on by itself
 
 
@@ -18,9 +27,10 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
     ``settle`` skips states where the preconditions hold only for an instant (the gripper commanded
     closed, its fingers still open).
 
-    The trial keeps one binding throughout: the scheduler's own when it chose ``op`` (the objects
-    the task binds it to), else an applicable variant chosen afresh (handed the other operator's
-    memory, a scheduler keeps that operator running). A scheduler that chose again once ``op``'s
+    The trial keeps one binding throughout: the scheduler's own when it chose ``op``, else ``op``
+    on the objects the scheduler is working on (open after close: the grasped cube, not the other
+    one whose "not graspable, on the table" makes open applicable too), else an applicable variant
+    chosen afresh (handed the other operator's memory, a scheduler keeps that operator running). A scheduler that chose again once ``op``'s
     symbolic effect held would rebind it to another object before its (stricter) success test
     could hold: lift's effect holds at 1 cm, its success asks 4 cm for 6 steps."""
     schedule = schedule_of(env)
@@ -36,7 +46,7 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
                 schedule.scheduler = FixedScheduler(task, dict.fromkeys(task.operators, NEVER),
                                                     task.operators[op], timeout=NEVER)
                 if not chosen:
-                    td = rechoose(env, td)
+                    td = rechoose(env, td, _variant_on(task, op, td["binding"][0].cpu(), td["predicates"][0].cpu()))
                 for _ in range(int(scheduler.timeout[op])):
                     td = env.step(policy(td))
                     if td["next", "operator_success"][0, op]:

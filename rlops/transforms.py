@@ -248,13 +248,21 @@ def schedule_of(env: TransformedEnv) -> Schedule:
     raise ValueError("the env has no Schedule transform: build it with rlops.transforms.operator_env")
 
 
-def rechoose(env: TransformedEnv, td: TensorDictBase) -> TensorDictBase:
-    """Make the env's scheduler choose for ``td`` as at an episode's start (its memory dropped),
-    and recompute the observation that depends on the choice. For switching schedulers mid-episode:
-    a scheduler handed another one's memory keeps that one's operator running until it ends."""
+def rechoose(env: TransformedEnv, td: TensorDictBase, variant: int | None = None) -> TensorDictBase:
+    """Make the env's scheduler choose for ``td`` as at an episode's start (its memory dropped), or
+    take ground ``variant`` if given, and recompute the observation that depends on the choice. For
+    switching schedulers mid-episode: a scheduler handed another one's memory keeps that one's
+    operator running until it ends."""
     schedule = schedule_of(env)
     preds = td.get("predicates")
     fresh = schedule._run(preds, None, torch.ones(preds.shape[:-1], dtype=torch.bool, device=preds.device))
+    if variant is not None:
+        task = schedule.scheduler.task
+        args = task.variant_args[variant].to(preds.device).expand_as(fresh.get("binding"))
+        fresh.set("sched_variant", torch.full_like(fresh.get("sched_variant"), variant))
+        fresh.set("operator", torch.full_like(fresh.get("operator"), int(task.variant_op[variant])))
+        fresh.set("binding", args.clone())
+        fresh.set("sched_binding", args.clone())
     td.update(fresh.select(*schedule.scheduler.out_keys))
     for t in _transforms(env):
         if isinstance(t, OperatorObservation):
