@@ -21,10 +21,10 @@ def plot_success(runs: dict[str, Path], title: str = ""):
     panels = [*(f"eval/success/{o}" for o in ops), "eval/chained_success"]
     fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.8), sharey=True, squeeze=False)
     for ax, col in zip(axes[0], panels):
-        for label, df in frames.items():
+        for i, (label, df) in enumerate(frames.items()):       # one colour per run in every panel
             if col in df:
                 s = df[col].dropna()
-                ax.plot(s.index / 1000, s.values, marker="o", markersize=3, label=label)
+                ax.plot(s.index / 1000, s.values, marker="o", markersize=3, label=label, color=f"C{i}")
         ax.set_title("chained" if col == "eval/chained_success" else col.split("/")[-1] + " alone", fontsize=9)
         ax.set_xlabel("k frames", fontsize=8)
         ax.set_ylim(-0.05, 1.05)
