@@ -30,9 +30,10 @@ def single_operator_trial(env, policy, op: int, settle: int = 8) -> bool | None:
     The trial keeps one binding throughout: the scheduler's own when it chose ``op``, else ``op``
     on the objects the scheduler is working on (open after close: the grasped cube, not the other
     one whose "not graspable, on the table" makes open applicable too), else an applicable variant
-    chosen afresh (handed the other operator's memory, a scheduler keeps that operator running). A scheduler that chose again once ``op``'s
-    symbolic effect held would rebind it to another object before its (stricter) success test
-    could hold: lift's effect holds at 1 cm, its success asks 4 cm for 6 steps."""
+    chosen afresh (handed the other operator's memory, a scheduler keeps that operator running).
+    A scheduler that chose again once ``op``'s symbolic effect held would rebind it to another
+    object before its (stricter) success test could hold: lift's effect holds at 1 cm, its success
+    asks 4 cm for 6 steps."""
     schedule = schedule_of(env)
     scheduler = schedule.scheduler
     task = scheduler.task
