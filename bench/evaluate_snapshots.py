@@ -10,7 +10,6 @@ import argparse
 import csv
 from pathlib import Path
 
-import torch
 from omegaconf import OmegaConf
 
 from envs.factory import make_env, planner_config
@@ -33,7 +32,6 @@ def main():
         w = csv.writer(f)
         w.writerow(["frames", "metric", "value"])
         for state in states:
-            torch.manual_seed(cfg.seed)
             result = evaluate_policy(env, task, operator_policy(load_actor(state, cfg)), cfg.eval.episodes,
                                      cfg.eval.operator_trials, cfg.eval.seed)
             w.writerows([state["frames"], f"eval/{k}", v] for k, v in result.items())

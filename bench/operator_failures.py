@@ -59,7 +59,7 @@ def describe(td, binding: CubeBinding) -> str:
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
     xy, dz = (cube - goal)[:2].norm().item() * 1000, (cube - goal)[2].item() * 1000
     touch = int(s["contact_cube_finger"][0, b].sum())
-    return (f"xy_err={xy:5.1f}mm dz={dz:6.1f}mm tilt={tilt:4.1f}deg fingers_touching={touch} "
+    return (f"xy_err={xy:5.1f}mm dz={dz:6.1f}mm z_axis_tilt={tilt:4.1f}deg fingers_touching={touch} "
             f"finger_open={s['finger_open'][0].mean():.2f} grip_action={float(td['action'][0, 3]):+.2f}")
 
 

@@ -174,9 +174,8 @@ class PlannerScheduler(Scheduler):
         count = td.get("sched_no_plan", None)
         count = torch.zeros(B, 1, dtype=torch.long, device=dev) if count is None else count
         init = td.get("is_init", torch.ones(B, 1, dtype=torch.bool, device=dev)).reshape(B, 1)
-        td = super().forward(td)
-        _, now = self.planner.first_steps(preds)
-        no_plan = (now == NO_PLAN).to(dev).reshape(B, 1)
+        td = super().forward(td)                 # calls _disturbed on these predicates once
+        no_plan = (self._plan_len_now == NO_PLAN).to(dev).reshape(B, 1)
         td.set("sched_no_plan", torch.where(no_plan, torch.where(init, 0, count) + 1, 0))
         return td
 
@@ -187,6 +186,7 @@ class PlannerScheduler(Scheduler):
 
     def _disturbed(self, preds, plan_len):
         _, now = self.planner.first_steps(preds)
+        self._plan_len_now = now                  # forward counts steps without a plan from it
         return (now >= plan_len + self.disturbance_steps) & (plan_len >= 0) & (now != NO_PLAN)
 
     def _choose(self, preds, td):

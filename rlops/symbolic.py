@@ -59,8 +59,10 @@ def _declared_twice(path, text: str, pattern: str, what: str, fix: str) -> None:
 def _predicates_block(text: str) -> str:
     """The domain's ``(:predicates ...)`` block, blanked elsewhere so offsets (and lines) stay the file's."""
     start = text.find("(:predicates")
+    if start < 0:
+        return ""
     depth = 0
-    for i in range(max(start, 0), len(text) if start >= 0 else 0):
+    for i in range(start, len(text)):
         depth += {"(": 1, ")": -1}.get(text[i], 0)
         if depth == 0:
             return re.sub(r"[^\n]", " ", text[:start]) + text[start:i]

@@ -219,11 +219,15 @@ class OperatorObservation(_ComputedKey):
         self.out_keys = [out_key, bootstrap_key]
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict = self._write(next_tensordict)
+        if all(torch.equal(next_tensordict.get(k), tensordict.get(k)) for k in self.BINDING_KEYS):
+            next_tensordict.set(self.bootstrap_key, next_tensordict.get(self.out_key))   # no switch: the same
+            return next_tensordict
         under_step_binding = next_tensordict.copy()           # shallow: only the binding keys differ
         for key in self.BINDING_KEYS:
             under_step_binding.set(key, tensordict.get(key))
         next_tensordict.set(self.bootstrap_key, self.fn(under_step_binding))
-        return self._write(next_tensordict)
+        return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         tensordict_reset = self._write(tensordict_reset)

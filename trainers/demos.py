@@ -59,8 +59,7 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> Tens
     n_step, episodes, wins = NStep(cfg.learner.n_step, cfg.learner.gamma), 0, 0
     with tqdm(total=D.frames, desc="demonstrations", unit="frame") as bar:
         for batch in collector:
-            ends = batch["next", "done"]
-            episodes += int(ends.sum())
+            episodes += int(batch["next", "done"].sum())
             wins += int(batch["next", "terminated"].sum())
             buffer.extend(n_step(batch))
             bar.update(batch.numel())
