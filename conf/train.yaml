@@ -11,7 +11,9 @@ algo: sacx              # sacx: one head per operator, each on its own reward; s
                         # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations);
                         # dagger: the heads act, the scripted operators label what they visit
 seed: 0
-resume: null            # a run directory: continue it from its last checkpoint, same config
+run_name: ${task.name}-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
+resume: null            # null: a new run (refused where one is); auto: continue the run's checkpoint,
+                        # skip it if finished, else start; <run dir>: continue that run (trainers/runs.py)
 
 learner:
   hidden: 256
@@ -24,6 +26,9 @@ learner:
   grad_clip: 10.0
   utd: 1.0              # gradient updates per env frame
   n_step: 1             # n-step returns (1: the authors' one-step targets)
+  device: auto          # auto | cpu | cuda[:i]: networks, loss, optimisers and batches (envs stay on CPU)
+  threads: null         # torch CPU threads of this process (null: torch's default); 1 per job for parallel sweeps
+  max_nonfinite: 100    # non-finite updates in a row that stop the run (each one is skipped and counted)
 
 collector:
   kind: single          # single | multisync (env processes) | ray (Ray actors, one machine or a cluster)
@@ -38,7 +43,7 @@ collector:
 
 buffer:
   size: 1000000
-  storage: memory       # memory | memmap (under the run directory)
+  storage: memmap       # memmap: in <run>/buffer, restored on resume (trainers/replay.py); memory: in RAM, not kept
 
 eval:
   every_frames: 20000
@@ -48,7 +53,6 @@ eval:
 
 checkpoint:
   every_frames: 20000
-  replay_buffer: false  # also save the replay buffer
 
 logging:
   wandb_mode: offline   # offline | online | disabled
@@ -56,6 +60,13 @@ logging:
 
 hydra:
   run:
-    dir: runs/${task.name}/${scheduler.name}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/${run_name}${rlops.suffix:${hydra.job.override_dirname}}
+  sweep:                # a sweep's jobs live where the same single runs would: re-running it resumes them
+    dir: runs
+    subdir: ${run_name}${rlops.suffix:${hydra.job.override_dirname}}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [task, scheduler, algo, seed, resume, run_name, logging.wandb_mode, learner.threads,
+                       learner.device]

@@ -29,3 +29,7 @@ SEAT_TILT_DEG = 2.0
 REACH_DISTANCE = 0.02
 LIFT_HEIGHT = 0.04
 TASK_HOLD_STEPS = 10                 # the whole task must hold for 0.5 s at 20 Hz to end an episode
+# physics blow-up: nothing in the tray moves this fast or gets this far but a solver failure;
+# the env truncates the episode there (flag ``physics_blowup``) and the collector resets it
+BLOWUP_SPEED = 10.0                  # m/s, a cube or the TCP
+BLOWUP_DISTANCE = 1.0                # m from the tray's centre

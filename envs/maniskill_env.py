@@ -8,7 +8,9 @@ simulates all ``num_envs`` scenes. Either way the output is one batched TensorDi
 - ``state``: the named physical quantities grounding and rewards need, computed once per step;
 - ``reward``: the task's sparse success (operator rewards replace it in ``rlops`` transforms);
 - ``terminated`` once the task's success has held for ``TASK_HOLD_STEPS``, ``truncated`` at
-  ``episode_steps``.
+  ``episode_steps``, or at a physics blow-up (``physics_blowup``: a cube or the TCP faster than
+  ``BLOWUP_SPEED`` or farther than ``BLOWUP_DISTANCE`` from the tray, or not finite), whose
+  non-finite values are zeroed so that nothing non-finite reaches a buffer.
 """
 from __future__ import annotations
 
@@ -43,6 +45,14 @@ class _OnceOnly(logging.Filter):
 
 
 maniskill_logger.addFilter(_OnceOnly("CUDA device was not found"))
+
+
+def blown_up(state: TensorDictBase) -> torch.Tensor:
+    """``[B]``: the simulation has failed in this env (see the module docstring)."""
+    where = torch.cat([state["tcp_pos"].unsqueeze(1), state["cube_pos"]], 1)        # [B, 1 + N, 3]
+    speed = torch.cat([state["tcp_vel"].unsqueeze(1), state["cube_linvel"]], 1).norm(dim=-1)
+    far = where.norm(dim=-1) > C.BLOWUP_DISTANCE
+    return (~torch.isfinite(where).all(-1) | ~torch.isfinite(speed) | far | (speed > C.BLOWUP_SPEED)).any(-1)
 
 
 class ManiSkillEnv(EnvBase):
@@ -99,6 +109,7 @@ class ManiSkillEnv(EnvBase):
         self.action_spec = Bounded(-1.0, 1.0, shape=(*B, 4), device=self.device)
         self.reward_spec = Unbounded(shape=(*B, 1), device=self.device)
         flag = Categorical(2, (*B, 1), dtype=torch.bool, device=self.device)
+        self.observation_spec["physics_blowup"] = flag.clone()
         self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(),
                                    shape=B, device=self.device)
 
@@ -133,7 +144,7 @@ class ManiSkillEnv(EnvBase):
         self._steps[mask] = 0
         self._held[mask] = 0
         self._last_gripper[mask] = 1.0
-        return self._output(reward=None)
+        return self._output(reward=None, state=self._read_state())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().clamp(-1, 1)
@@ -141,16 +152,19 @@ class ManiSkillEnv(EnvBase):
             sim.step(action[sl].to(sim.device))
         self._last_gripper = action[:, 3:4].clone()
         self._steps += 1
-        success = self._success()
+        state = self._read_state()
+        success = self._success() & ~blown_up(state)
         self._held = torch.where(success, self._held + 1, torch.zeros_like(self._held))
-        return self._output(reward=success.float().unsqueeze(-1))
+        return self._output(reward=success.float().unsqueeze(-1), state=state)
 
-    def _output(self, reward) -> TensorDict:
+    def _output(self, reward, state: TensorDict) -> TensorDict:
+        blowup = blown_up(state).unsqueeze(-1)
         terminated = (self._held >= C.TASK_HOLD_STEPS).unsqueeze(-1)
-        truncated = (self._steps >= self.episode_steps).unsqueeze(-1) & ~terminated
-        out = TensorDict(observation=self._observation(), state=self._read_state(),
+        truncated = ((self._steps >= self.episode_steps).unsqueeze(-1) | blowup) & ~terminated
+        out = TensorDict(observation=self._observation().nan_to_num(0.0, 0.0, 0.0),
+                         state=state.apply(lambda v: v.nan_to_num(0.0, 0.0, 0.0) if v.is_floating_point() else v),
                          terminated=terminated, truncated=truncated, done=terminated | truncated,
-                         batch_size=self.batch_size, device=self.device)
+                         physics_blowup=blowup, batch_size=self.batch_size, device=self.device)
         if reward is not None:
             out["reward"] = reward
         return out

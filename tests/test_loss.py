@@ -205,3 +205,29 @@ def test_n_step_returns_across_batches_and_episode_ends():
     assert r[4] == 4 and steps[4] == 1                                          # the last step alone
     assert torch.equal(whole["next", "task_reward"][:, 0], r)                  # every reward key
     assert torch.equal(whole["next", "reward"][:, 1], 2 * r)                   # every operator's column
+
+
+def test_flat_sac_reads_the_task_reward_only(fixed_noise):
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, 1, hidden=H), MultiHeadCritic(D, A, 1, hidden=H)
+    flat = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, reward_key="task_reward", bootstrap_through_task_end=False)
+    data = batch()
+    data["next", "task_reward"] = torch.randn(B, 1)
+    q = lambda td: flat(td)["loss_qvalue"]
+    perturbed_operators = data.clone()
+    perturbed_operators["next", "reward"] += 5.0
+    perturbed_task = data.clone()
+    perturbed_task["next", "task_reward"] += 5.0
+    assert torch.equal(q(data.clone()), q(perturbed_operators)) and not torch.allclose(q(data.clone()), q(perturbed_task))
+
+
+def test_behaviour_cloning_leaves_a_head_without_rows_untouched():
+    from trainers.loss import OperatorBCLoss
+    torch.manual_seed(0)
+    actor = MultiHeadActor(D, A, K, hidden=H)
+    data = batch()
+    data["operator"] = torch.tensor([0, 2] * (B // 2)).unsqueeze(-1)            # no row of operator 1
+    data["action"] = data["action"].clamp(-0.99, 0.99)
+    OperatorBCLoss(actor)(data)["loss_actor"].backward()
+    assert actor.head2.weight.grad[1].abs().max() == 0 and actor.head1.bias.grad[1].abs().max() == 0
+    assert actor.head2.weight.grad[0].abs().max() > 0 and actor.head2.weight.grad[2].abs().max() > 0

@@ -1,7 +1,6 @@
 """Training, resuming and evaluating through the Hydra entry points, on the real simulator."""
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -75,36 +74,6 @@ def test_exported_policy_is_small_and_evaluates_like_the_run(short_run, tmp_path
                            capture_output=True, text=True, timeout=600) for c in (policy, short_run)]
     assert all(r.returncode == 0 for r in runs), runs[0].stderr[-3000:]
     assert runs[0].stdout.strip().splitlines()[-3:] == runs[1].stdout.strip().splitlines()[-3:]
-
-
-def test_resume_continues_where_the_run_stopped(tmp_path):
-    run_dir = tmp_path / "resumable"
-    args = ["collector.frames=800", "eval.every_frames=100000"]
-    proc = subprocess.Popen(train_cmd(run_dir, *args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    stopped_at = None
-    deadline = time.time() + 600
-    while time.time() < deadline and proc.poll() is None:
-        path = run_dir / ckpt.CHECKPOINT
-        if path.exists():
-            try:
-                stopped_at = torch.load(path, weights_only=True)["frames"]
-            except Exception:
-                stopped_at = None                         # being written: try again
-            if stopped_at is not None and stopped_at < 800:
-                proc.kill()
-                break
-        time.sleep(0.1)
-    proc.wait()
-    assert stopped_at is not None and stopped_at < 800, "the run was not stopped after a checkpoint"
-    config_before = (run_dir / "config.yaml").read_text()
-    out = subprocess.run(train_cmd(tmp_path / "hydra", *args, f"resume={run_dir}"), capture_output=True,
-                         text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-3000:]
-    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
-    assert state["frames"] == 800
-    resumed = [f for f, m, _ in metrics(run_dir) if m == "frames_per_s"]
-    assert resumed[-1] == 800 and stopped_at + 100 in resumed      # the counter went on from the checkpoint
-    assert (run_dir / "config.yaml").read_text() == config_before
 
 
 def test_resume_refuses_a_checkpoint_from_another_config(short_run, tmp_path):

@@ -43,10 +43,12 @@ def test_partial_reset_keeps_the_other_envs_memory():
     assert (out["operator_held"][0] == 0).all()
 
 
-def test_uniform_scheduler_covers_all_operators():
-    env, task = operator_lamp_world(num_envs=4, scheduler="uniform")
-    rollout = env.rollout(60, lamp_policy, break_when_any_done=False)
-    assert set(rollout["operator"].unique().tolist()) == {0, 1}
+def test_uniform_scheduler_chooses_every_operator_about_equally():
+    env, task = operator_lamp_world(num_envs=8, scheduler="uniform")
+    rollout = env.rollout(200, lamp_policy, break_when_any_done=False)
+    chosen = rollout["operator"][rollout["sched_steps"] == 0]            # the step of each choice
+    counts = torch.bincount(chosen.flatten(), minlength=len(task.operators)).float()
+    assert counts.sum() > 100 and counts.min() / counts.max() > 0.75, counts
 
 
 def test_quickstart_notebook_runs():

@@ -215,3 +215,16 @@ def test_a_cube_is_seated_on_any_face():
     assert seated(state(90, [0, 0, 1]))[0, 0, 0]                       # yaw by a quarter turn
     assert not seated(state(10, [1, 0, 0]))[0, 0, 0]                   # tilted on the lead-in
     assert not seated(state(80, [0, 1, 0]))[0, 0, 0]
+
+
+def test_a_physics_blow_up_truncates_that_env_only(env2):
+    td = env2.reset()
+    td = step(env2, td, zero_action(env2))
+    assert not td["physics_blowup"].any()
+    env2._sims[1].cubes[0].set_linear_velocity(torch.tensor([[0.0, 0.0, 40.0]]))     # flung out of the tray
+    td = step(env2, td, zero_action(env2))
+    assert td["physics_blowup"].squeeze(-1).tolist() == [False, True]
+    assert td["truncated"].squeeze(-1).tolist() == [False, True] and not td["terminated"].any()
+    assert torch.isfinite(td["observation"]).all()
+    out = env2.reset(td.set("_reset", td["done"].clone()))
+    assert not out["physics_blowup"].any() and out["state", "cube_pos"][1, 0, 2] < 0.1

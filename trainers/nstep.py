@@ -10,7 +10,7 @@ gets its full window (collectors hand out contiguous rollouts per env).
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 
 STEPS_KEY = "steps_to_next_obs"
 REWARD_KEYS = ("reward", "task_reward")     # every operator's reward, and the task's (flat SAC)
@@ -29,19 +29,40 @@ class NStep:
         if self.n == 1:
             return batch.reshape(-1)
         data = batch if self.pending is None else torch.cat([self.pending, batch], dim=1)
-        T, n = data.shape[1], self.n
-        ready = T - (n - 1)
+        ready = max(data.shape[1] - (self.n - 1), 0)
         self.pending = data[:, ready:]
+        return self._windows(data, ready)
+
+    def flush(self) -> TensorDictBase | None:
+        """The waiting steps as transitions whose windows stop where the data stops: their episodes
+        were cut (a run resumed from a checkpoint restarts its envs), so each bootstraps from the
+        last next state it has."""
+        data, self.pending = self.pending, None
+        return None if data is None else self._windows(data, data.shape[1])
+
+    def state_dict(self) -> dict:
+        if self.pending is None:
+            return {}
+        return {"pending": self.pending.to_dict(), "shape": list(self.pending.shape)}
+
+    def load_state_dict(self, state: dict):
+        self.pending = TensorDict(state["pending"], batch_size=state["shape"]) if state else None
+
+    def _windows(self, data: TensorDictBase, ready: int) -> TensorDictBase:
+        """Transitions for the first ``ready`` steps of ``data``, each over up to n steps of it."""
         if ready <= 0:
             return data[:, :0].reshape(-1)
+        T = data.shape[1]
         done = data["next", "done"].squeeze(-1)                             # [E, T]
         E = done.shape[0]
         alive = torch.ones(E, ready, dtype=torch.bool)
         steps = torch.zeros(E, ready, dtype=torch.long)
         last = torch.arange(ready).expand(E, -1).clone()                    # index of the window's last step
         returns = {k: torch.zeros_like(data["next", k][:, :ready]) for k in REWARD_KEYS}
-        for j in range(n):
+        for j in range(self.n):
             idx = torch.arange(ready) + j
+            alive = alive & (idx < T)
+            idx = idx.clamp(max=T - 1)
             for k in REWARD_KEYS:
                 returns[k] += alive.unsqueeze(-1) * self.gamma ** j * data["next", k][:, idx]
             steps += alive

@@ -1,14 +1,17 @@
 """Train SAC-X over planning operators.
 
     python -m trainers.train task=stack scheduler=planner seed=0 collector.frames=200000
-    python -m trainers.train resume=<run_dir>            # continue a run from its last checkpoint
+    python -m trainers.train task=stack seed=0 resume=auto  # continue runs/stack-planner-sacx-s0 (skip if done)
+    python -m trainers.train -m seed=0,1,2 resume=auto     # a sweep; the same command again finishes a crashed one
 
 One loop, CleanRL style: a TorchRL collector (one process, several, or Ray actors) runs the
 operator env (scheduler inside) with the scheduled operator's head acting; every frame goes into
 a replay buffer holding all K operator rewards; after the random warm-up, ``learner.utd`` updates
 per frame; evaluation (chained with the planner and per operator, deterministic, fixed seeds) and
 checkpoints every N frames; wandb (offline by default) and CSV logs next to the resolved config,
-git revision and seed. Last line printed: ``run_dir=<path>``.
+git revision and seed. Last line printed: ``run_dir=<path>``. Each concern has its module: the
+learner on its device (``trainers.learner``), the replay buffer a resumed run finds again
+(``trainers.replay``), the logs (``trainers.logs``), the run's name and resume mode (``trainers.runs``).
 
 Algorithms (``algo=``): ``sacx``, one head per operator, each on its own reward (multi-operator
 SAC); ``sac``, flat SAC, one head on the task's own sparse reward; ``bc``, behaviour cloning: the
@@ -20,7 +23,6 @@ every batch (``trainers.demos``); ``demos.count_in_budget`` says whether its fra
 """
 from __future__ import annotations
 
-import csv
 import subprocess
 import time
 from functools import partial
@@ -28,26 +30,23 @@ from pathlib import Path
 
 import hydra
 import torch
-from tensordict import TensorDict
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector, MultiSyncCollector
-from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env, planner_config
-from envs.features import head_inputs
 from envs.scripted import ScriptedOperators
 from rlops.stats import OperatorStats
 from rlops.transforms import schedule_of
-from trainers import checkpoint as ckpt
+from trainers import checkpoint as ckpt, runs
 from trainers.evaluate import evaluate_policy
 from trainers.dagger import ScriptedLabels
 from trainers.demos import MixedSampler, load_or_collect
-from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
-from trainers.networks import MultiHeadActor, MultiHeadCritic
+from trainers.learner import Learner
+from trainers.logs import RunLogger
 from trainers.nstep import NStep
 from trainers.policy import operator_policy
+from trainers.replay import open_replay, replay_state
 
 ALGOS = ("sacx", "sac", "bc", "dagger")
 COLLECTORS = ("single", "multisync", "ray")
@@ -101,24 +100,6 @@ def make_collector(cfg, policy, frames: int, remaining: int):
     return Collector(makes[0], policy, **kwargs)
 
 
-def make_learner(cfg, task, obs_dim: int, act_dim: int):
-    """Actor, loss and optimisers of the configured algorithm: one head per operator, each reading
-    its operator's input columns (``envs.features.head_inputs``), or one head for flat SAC."""
-    L = cfg.learner
-    flat = cfg.algo == "sac"
-    K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task))
-    actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
-    if cfg.algo in ("bc", "dagger"):
-        loss = OperatorBCLoss(actor)
-        return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr)}
-    critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
-    loss = MultiOperatorSACLoss(actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                reward_key="task_reward" if flat else "reward", bootstrap_through_task_end=not flat)
-    return actor, loss, {"actor": torch.optim.Adam(actor.parameters(), lr=L.lr),
-                         "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
-                         "alpha": torch.optim.Adam([loss.log_alpha], lr=L.lr)}
-
-
 def git_revision() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
@@ -127,71 +108,44 @@ def git_revision() -> str:
         return "unknown"
 
 
-class Logger:
-    """wandb (offline unless asked) and ``metrics.csv`` in long form (frames, metric, value), whose
-    columns stay fixed however many metrics a row has."""
-
-    def __init__(self, run_dir: Path, cfg, run_id: str | None):
-        import wandb
-        self.run = wandb.init(project=cfg.logging.project, dir=str(run_dir), mode=cfg.logging.wandb_mode,
-                              config=ckpt.comparable(cfg), id=run_id, resume="allow",
-                              name=run_dir.name)
-        self.path = run_dir / "metrics.csv"
-
-    @property
-    def id(self) -> str:
-        return self.run.id
-
-    def log(self, frames: int, row: dict):
-        row = {k: float(v) for k, v in row.items()}
-        self.run.log(row, step=frames)
-        new = not self.path.exists()
-        with self.path.open("a", newline="") as f:
-            w = csv.writer(f)
-            if new:
-                w.writerow(["frames", "metric", "value"])
-            w.writerows([frames, k, v] for k, v in row.items())
-
-    def close(self):
-        self.run.finish()
-
-
-def train(cfg: DictConfig, run_dir: Path) -> Path:
+def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     check_config(cfg)
-    state = ckpt.load(run_dir, cfg) if cfg.resume else None
+    state = runs.starting_state(cfg, run_dir)
+    if state is runs.FINISHED:
+        tqdm.write(f"{run_dir} has reached collector.frames={cfg.collector.frames}: skipped")
+        return run_dir
     run_dir.mkdir(parents=True, exist_ok=True)
     if state is None:      # a resumed run keeps its files: its config was checked to be the same
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
         (run_dir / "run.txt").write_text(f"git_revision={git_revision()}\nseed={cfg.seed}\n")
+    if cfg.learner.threads:
+        torch.set_num_threads(cfg.learner.threads)
     torch.manual_seed(cfg.seed)
 
     probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
-    L = cfg.learner
-    actor, loss, optim = make_learner(cfg, task, obs_dim, act_dim)
-    params = [p for group in optim.values() for g in group.param_groups for p in g["params"]]
-    policy = operator_policy(actor)
-    storage = (LazyMemmapStorage(cfg.buffer.size, scratch_dir=run_dir / "buffer") if cfg.buffer.storage == "memmap"
-               else LazyTensorStorage(cfg.buffer.size))
-    buffer = TensorDictReplayBuffer(storage=storage)
+    L, C = cfg.learner, cfg.collector
+    learner = Learner(cfg, task, obs_dim, act_dim)
+    policy = operator_policy(learner.acting)
+    buffer = open_replay(cfg, run_dir, state and state["replay"])
     demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir)
              if cfg.demos.frames else None)
     sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)
     demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
+    n_step = NStep(L.n_step, L.gamma)
 
-    frames, updates, run_id = demo_frames, 0, None      # frames: env frames spent, demonstrations counted or not
+    frames, updates = demo_frames, 0      # frames: env frames spent, demonstrations counted or not
     if state is not None:
-        loss.load_state_dict(state["models"]["loss"])
-        for name, opt in optim.items():
-            opt.load_state_dict(state["optim"][name])
+        learner.load_state_dict(state)
         ckpt.set_rng_state(state["rng"])
-        frames, updates, run_id = state["frames"], state["updates"], state["wandb_id"]
-        if "buffer" in state:
-            buffer.extend(TensorDict(state["buffer"], batch_size=[state["buffer_size"]]))
-    logger = Logger(run_dir, cfg, run_id)
+        frames, updates, learner.nonfinite = state["frames"], state["updates"], state.get("nonfinite", 0)
+        n_step.load_state_dict(state["n_step"])
+        cut = n_step.flush()      # steps waiting for their n-step window: the restarted envs cut their episodes
+        if cut is not None and cut.numel():
+            buffer.extend(cut)
+    logger = RunLogger(run_dir, cfg, state, list(tags))
 
-    C = cfg.collector
     remaining = max(C.frames - frames, 0)
     acting = ScriptedOperators(task, cfg.task.num_cubes) if cfg.algo == "bc" else policy
     relabel = ScriptedLabels(task, cfg.task.num_cubes) if cfg.algo == "dagger" else None
@@ -202,23 +156,20 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
     scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
     if state is not None and "scheduler" in state:
         scheduler.load_learned_state(state["scheduler"])
-    n_step = NStep(L.n_step, L.gamma)
     stats = OperatorStats(task.operators)
     heads = task.operators if cfg.algo != "sac" else ("task",)
     next_eval = (frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
     next_ckpt = (frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     eval_env = env_factory(cfg, seed=cfg.eval.seed, scheduler_cfg=planner_config())   # chained = with the planner
     bar = tqdm(total=C.frames, initial=frames, desc=f"{cfg.task.name} {cfg.scheduler.name} {cfg.algo}", unit="frame")
-    latest, t0 = {}, time.time()
+    latest, out, t0 = {}, None, time.time()
 
-    def checkpoint():
+    def checkpoint():      # the buffer's metadata first: the checkpoint, written last, is the record
         state = {"config": ckpt.comparable(cfg), "frames": frames, "updates": updates, "wandb_id": logger.id,
-                 "models": {"loss": loss.state_dict(), "actor": actor.state_dict()},
-                 "optim": {k: o.state_dict() for k, o in optim.items()}, "rng": ckpt.rng_state()}
+                 "nonfinite": learner.nonfinite, "replay": replay_state(buffer, run_dir),
+                 "n_step": n_step.state_dict(), "rng": ckpt.rng_state(), **learner.state_dict()}
         if scheduler is not None:
             state["scheduler"] = scheduler.learned_state()
-        if cfg.checkpoint.replay_buffer and len(buffer):
-            state["buffer"], state["buffer_size"] = buffer[: len(buffer)].to_dict(), len(buffer)
         ckpt.save(run_dir, state)
 
     for batch in collector if remaining > 0 else []:
@@ -232,20 +183,16 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
         row = {}
         if frames >= learning_starts:
             for _ in range(max(int(n * L.utd), 1)):
-                out = loss(sampler.sample())
-                for opt in optim.values():
-                    opt.zero_grad()
-                sum(v for k, v in out.items() if k.startswith("loss_")).backward()
-                torch.nn.utils.clip_grad_norm_(params, L.grad_clip)
-                for opt in optim.values():
-                    opt.step()
-                if hasattr(loss, "update_target"):
-                    loss.update_target(L.tau)
+                done_update = learner.update(sampler.sample())
+                out = out if done_update is None else done_update
                 updates += 1
-            row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})
-            for key, values in out["per_operator"].items():
-                row.update({f"{key}/{name}": v for name, v in zip(heads, values.tolist())})
+            if out is not None:
+                row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})
+                for key, values in out["per_operator"].items():
+                    row.update({f"{key}/{name}": v for name, v in zip(heads, values.tolist())})
+            row["train/nonfinite_updates"] = learner.nonfinite
             if acting is policy:
+                learner.sync_acting()
                 collector.update_policy_weights_()
         summary = stats.summary()
         for name, s in summary.items():
@@ -253,6 +200,7 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
                 row[f"train/runs/{name}"], row[f"train/effect/{name}"] = s["runs"], s["success_rate"]
                 row[f"train/steps/{name}"] = s["mean_steps"]
         stats = OperatorStats(task.operators)
+        row["train/physics_blowups"] = int(batch["next", "physics_blowup"].sum())      # episodes the env cut
         row["frames_per_s"] = (frames - bar.n) / max(time.time() - t0, 1e-9)
         t0 = time.time()
         if frames >= next_eval:
@@ -275,8 +223,8 @@ def train(cfg: DictConfig, run_dir: Path) -> Path:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run_dir = Path(cfg.resume) if cfg.resume else Path(HydraConfig.get().runtime.output_dir)
-    train(cfg, run_dir)
+    run_dir = runs.run_dir_of(cfg)
+    train(cfg, run_dir, runs.overrides())
     print(f"run_dir={run_dir}")
 
 

@@ -1,0 +1,76 @@
+"""What keeping the replay buffer on disk costs: memmap (``buffer.storage=memmap``, restored on
+resume) against RAM, on real transitions of the STACK operator env, in one run.
+
+    python bench/replay_storage.py [--frames 150000] [--batch 256] [--threads 1]
+
+Collects 500 frames with random actions, tiles them to ``--frames`` rows in each storage, then
+times (a) sampling a batch (median of 200) and (b) a checkpoint's buffer write: TorchRL's
+``dumps`` of the memmap storage in its own directory (metadata only) against saving the whole
+buffer as one dict with ``torch.save`` (what rlops did before). Last line:
+``sample_ratio_memmap_vs_memory=<x> checkpoint_ratio_dumps_vs_dict=<y>``.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from torchrl.collectors import Collector
+from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+
+from envs.factory import CONF_DIR, make_env
+
+
+def transitions(n: int):
+    conf = lambda p: OmegaConf.load(CONF_DIR / p)
+    make = lambda: make_env(conf("task/stack.yaml"), conf("env/tray.yaml"), conf("scheduler/planner.yaml"),
+                            conf("operators/paper.yaml"), seed=0)[0]
+    collector = Collector(make, None, frames_per_batch=n, total_frames=n)
+    batch = next(iter(collector)).reshape(-1)
+    collector.shutdown()
+    return batch
+
+
+def median_ms(step, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - t)
+    return 1000 * statistics.median(times)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=150_000)
+    ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    chunk = transitions(500)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        buffers = {"memory": TensorDictReplayBuffer(storage=LazyTensorStorage(1_000_000)),
+                   "memmap": TensorDictReplayBuffer(storage=LazyMemmapStorage(1_000_000, scratch_dir=tmp / "mm" / "storage"))}
+        for buffer in buffers.values():
+            for _ in range(args.frames // len(chunk)):
+                buffer.extend(chunk.clone())
+        sample = {k: median_ms(lambda b=b: b.sample(args.batch), 200) for k, b in buffers.items()}
+        mem = buffers["memory"]
+        write = {"dumps (memmap)": median_ms(lambda: buffers["memmap"].dumps(tmp / "mm"), 5),
+                 "torch.save dict": median_ms(lambda: torch.save(mem[: len(mem)].to_dict(), tmp / "buffer.pt"), 3)}
+        size = (tmp / "buffer.pt").stat().st_size / 2**20
+    print(f"{len(buffers['memmap'])} transitions of {len(chunk.keys(True, True))} entries, "
+          f"dict checkpoint {size:.0f} MiB, threads={args.threads}")
+    for k, v in {**{f"sample {args.batch} ({k})": v for k, v in sample.items()}, **write}.items():
+        print(f"{k:<28} {v:9.2f} ms")
+    print(f"sample_ratio_memmap_vs_memory={sample['memmap'] / sample['memory']:.2f} "
+          f"checkpoint_ratio_dumps_vs_dict={write['dumps (memmap)'] / write['torch.save dict']:.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""The learner: its device, and updates that skip what is not finite."""
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensordict import TensorDict
+
+from envs.factory import CONF_DIR, load_task
+from envs.features import OPERATOR_OBS_DIM
+from trainers.learner import Learner, NonFiniteError, resolve_device
+
+B = 32
+
+
+def config(*overrides):
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("train", overrides=["learner.hidden=16", "learner.max_nonfinite=3", *overrides])
+
+
+def batch(K: int, nan: bool = False):
+    td = TensorDict({"operator_obs": torch.randn(B, OPERATOR_OBS_DIM), "action": torch.rand(B, 4) * 2 - 1,
+                     "next": {"operator_obs": torch.randn(B, OPERATOR_OBS_DIM), "reward": torch.randn(B, K),
+                              "terminated": torch.zeros(B, 1, dtype=torch.bool)}}, [B])
+    if nan:
+        td["next", "reward"][3, 1] = float("nan")
+    return td
+
+
+def make(*overrides):
+    cfg = config(*overrides)
+    task = load_task(cfg.task)
+    return Learner(cfg, task, OPERATOR_OBS_DIM, 4), len(task.operators)
+
+
+def test_a_non_finite_update_changes_nothing_and_is_counted():
+    learner, K = make()
+    assert learner.update(batch(K)) is not None
+    before = {k: v.clone() for k, v in learner.loss.state_dict().items()}
+    adam = learner.optim["critic"].state_dict()["state"][0]["step"].clone()
+    assert learner.update(batch(K, nan=True)) is None
+    assert all(torch.equal(v, learner.loss.state_dict()[k]) for k, v in before.items())
+    assert torch.equal(learner.optim["critic"].state_dict()["state"][0]["step"], adam)
+    assert learner.nonfinite == 1
+    assert learner.update(batch(K)) is not None                      # a good update resets the run of them
+    learner.update(batch(K, nan=True))
+    learner.update(batch(K, nan=True))
+    with pytest.raises(NonFiniteError, match="3 updates in a row"):
+        learner.update(batch(K, nan=True))
+    assert learner.nonfinite == 4
+
+
+def test_the_learner_runs_on_the_device_asked_for_and_refuses_a_missing_one(monkeypatch):
+    learner, K = make("learner.device=cpu")
+    assert learner.device == torch.device("cpu") and learner.acting is learner.actor
+    assert all(p.device.type == "cpu" for p in learner.loss.parameters())
+    again, _ = make("learner.device=auto")
+    again.load_state_dict(learner.state_dict())               # a checkpoint loads on either
+    assert torch.equal(again.actor.head2.weight.cpu(), learner.actor.head2.weight)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    assert resolve_device("auto") == torch.device("cpu")
+    with pytest.raises(ValueError, match="learner.device=cuda but this machine has no CUDA device"):
+        make("learner.device=cuda")
+    with pytest.raises(ValueError, match="learner.device='tpu' is unknown"):
+        resolve_device("tpu")

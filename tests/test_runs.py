@@ -1,0 +1,141 @@
+"""Runs that survive SIGKILL at any moment, and sweeps that finish after a crash (real training
+processes on the real simulator), and the sweep launchers."""
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import torch
+import yaml
+from tensordict import TensorDict
+
+from test_train import SMALL, metrics
+from trainers import checkpoint as ckpt
+
+# A training process whose n-th checkpoint write is cut by SIGKILL: the new checkpoint is written
+# to its temporary file, not yet moved in place (the replay buffer's metadata already flushed).
+DRIVER = '''
+import os, signal, sys, torch
+from trainers import checkpoint
+kill_at, saves, save = int(os.environ.get("KILL_AT_SAVE", "0")), [0], checkpoint.save
+def cut_save(run_dir, state):
+    saves[0] += 1
+    if saves[0] == kill_at:
+        torch.save(state, (run_dir / checkpoint.CHECKPOINT).with_suffix(".tmp"))
+        os.kill(os.getpid(), signal.SIGKILL)
+    save(run_dir, state)
+checkpoint.save = cut_save
+from trainers.train import main
+main()
+'''
+TARGET, BATCH = 1200, 100          # SMALL: 100 frames a batch, a checkpoint every 200, 200 warm-up frames
+ARGS = [*SMALL, f"collector.frames={TARGET}", "eval.every_frames=100000", "learner.n_step=3", "resume=auto"]
+
+
+def saved(run_dir: Path):
+    """The checkpoint's frames and buffer rows as the killed process left them."""
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    n = state["replay"]["len"]
+    rows = TensorDict.load_memmap(run_dir / "buffer" / "storage")[:n]
+    return state, rows["operator_obs"].clone(), rows["action"].clone()
+
+
+def test_a_run_killed_three_times_resumes_as_the_same_run(tmp_path):
+    run_dir = tmp_path / "killed"
+    driver = tmp_path / "driver.py"
+    driver.write_text(DRIVER)
+    cmd = [sys.executable, str(driver), *ARGS, f"hydra.run.dir={run_dir}"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    rng = random.Random(12)
+    kept = []
+    for kill in ("while collecting", "during a checkpoint write", "while collecting"):
+        done = kept[-1][0]["frames"] if kept else 0
+        cut = {"KILL_AT_SAVE": str(rng.randint(1, 2))} if kill == "during a checkpoint write" else {}
+        proc = subprocess.Popen(cmd, env={**env, **cut}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if not cut:
+            wait_for = done + 200 * rng.randint(1, 2 if done == 0 else 1)
+            deadline = time.time() + 600
+            while time.time() < deadline and proc.poll() is None:
+                try:
+                    if torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["frames"] >= wait_for:
+                        break
+                except Exception:                          # not there yet, or being replaced
+                    pass
+                time.sleep(0.05)
+            time.sleep(rng.uniform(0.0, 0.5))             # anywhere in the next batches
+            proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=600)
+        assert proc.returncode == -signal.SIGKILL, f"the run was not killed {kill}"
+        if cut:
+            assert (run_dir / "checkpoint.tmp").exists()
+        kept.append(saved(run_dir))
+        assert done <= kept[-1][0]["frames"] < TARGET
+
+    config = (run_dir / "config.yaml").read_text()
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    assert state["frames"] == TARGET
+    assert state["updates"] == (TARGET - 200 + BATCH) // BATCH * int(BATCH * 0.25)   # as if never stopped
+    assert (run_dir / "config.yaml").read_text() == config and state["config"] == kept[0][0]["config"]
+    buffer = TensorDict.load_memmap(run_dir / "buffer" / "storage")[: state["replay"]["len"]]
+    assert state["replay"]["len"] + sum(state["n_step"].get("shape", [0, 0])[1:]) == TARGET
+    for old, obs, action in kept:              # every frame up to each checkpoint is still there
+        assert torch.equal(buffer["operator_obs"][: len(obs)], obs) and torch.equal(buffer["action"][: len(action)], action)
+    rows = metrics(run_dir)
+    assert max(Counter((f, m) for f, m, _ in rows).values()) == 1                  # no duplicate rows
+    assert sorted(f for f, m, _ in rows if m == "frames_per_s") == list(range(BATCH, TARGET + 1, BATCH))
+
+
+def test_a_killed_sweep_finishes_its_unfinished_job(tmp_path):
+    sweep = [sys.executable, "-m", "trainers.train", "-m", *SMALL, "collector.frames=400", "eval.every_frames=100000",
+             "seed=0,1", "resume=auto", f"hydra.sweep.dir={tmp_path}"]
+    names = ["stack-planner-sacx-s0_", "stack-planner-sacx-s1_"]
+
+    def dirs():
+        found = sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+        assert [p.name[:len(n)] for p, n in zip(found, names)] == names[:len(found)] and len(found) <= 2, found
+        return found
+
+    proc = subprocess.Popen(sweep, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while time.time() < deadline and proc.poll() is None and not (
+            len(dirs()) == 2 and (dirs()[1] / ckpt.CHECKPOINT).exists()):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    jobs = dirs()
+    first = torch.load(jobs[0] / ckpt.CHECKPOINT, weights_only=True)
+    assert first["frames"] == 400 and torch.load(jobs[1] / ckpt.CHECKPOINT, weights_only=True)["frames"] < 400
+    finished_at = (jobs[0] / ckpt.CHECKPOINT).stat().st_mtime_ns
+
+    out = subprocess.run(sweep, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert f"{jobs[0]} has reached collector.frames=400: skipped" in out.stdout + out.stderr
+    assert (jobs[0] / ckpt.CHECKPOINT).stat().st_mtime_ns == finished_at
+    assert torch.load(jobs[1] / ckpt.CHECKPOINT, weights_only=True)["frames"] == 400
+    assert dirs() == jobs and all(len(p.name) < 130 for p in jobs)        # the long override list is hashed
+
+
+def test_a_two_job_sweep_runs_side_by_side_with_joblib(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "trainers.train", "-m", *SMALL, "collector.frames=200",
+                          "eval.every_frames=100000", "seed=0,1", "hydra/launcher=local_parallel", "learner.threads=1",
+                          f"hydra.sweep.dir={tmp_path}"], capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
+    jobs = sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert [p.name.split("_")[0] for p in jobs] == ["stack-planner-sacx-s0", "stack-planner-sacx-s1"]
+    assert [torch.load(p / ckpt.CHECKPOINT, weights_only=True)["frames"] for p in jobs] == [200, 200]
+
+
+def test_the_slurm_launcher_config_composes():
+    out = subprocess.run([sys.executable, "-m", "trainers.train", "hydra/launcher=slurm",
+                          "hydra.launcher.partition=gpu", "--cfg", "hydra"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    launcher = yaml.safe_load(out.stdout)["hydra"]["launcher"]
+    assert launcher["_target_"] == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert launcher["partition"] == "gpu" and launcher["cpus_per_task"] == 2 and launcher["timeout_min"] == 720

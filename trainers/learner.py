@@ -1,0 +1,103 @@
+"""The learner: an algorithm's actor, loss and optimisers on one device, updated one guarded step
+at a time.
+
+The networks, the loss, the optimisers and every sampled batch live on ``learner.device``
+(``auto``: CUDA where there is one); the envs and the acting policy stay on the CPU, where the
+collector steps one env at a time (``acting``: the actor itself on a CPU learner, else a CPU copy
+refreshed by ``sync_acting``). An update whose loss or gradient is not finite changes nothing and
+is counted; ``learner.max_nonfinite`` of them in a row stop the run (its last checkpoint is kept).
+"""
+from __future__ import annotations
+
+import copy
+
+import torch
+
+from envs.features import head_inputs
+from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
+from trainers.networks import MultiHeadActor, MultiHeadCritic
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+class NonFiniteError(RuntimeError):
+    """Training diverged: updates kept producing non-finite losses or gradients."""
+
+
+def resolve_device(name: str) -> torch.device:
+    kind = str(name).split(":")[0]
+    if kind not in DEVICES:
+        raise ValueError(f"learner.device={name!r} is unknown; choose one of {', '.join(DEVICES)} (or cuda:<index>)")
+    if kind == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"learner.device={name} but this machine has no CUDA device torch can use "
+                         "(torch.cuda.is_available() is False); use learner.device=cpu or learner.device=auto")
+    device = torch.device(name)
+    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
+        raise ValueError(f"learner.device={name} but only {torch.cuda.device_count()} CUDA device(s) are visible")
+    return device
+
+
+class Learner:
+    """One head per operator, each reading its operator's input columns
+    (``envs.features.head_inputs``), or one head for flat SAC (``algo=sac``)."""
+
+    def __init__(self, cfg, task, obs_dim: int, act_dim: int):
+        L = self.cfg = cfg.learner
+        self.device = resolve_device(L.device)
+        flat = cfg.algo == "sac"
+        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task))
+        self.actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
+        if cfg.algo in ("bc", "dagger"):
+            self.loss = OperatorBCLoss(self.actor)
+            self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr)}
+        else:
+            critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
+            self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
+                                             reward_key="task_reward" if flat else "reward",
+                                             bootstrap_through_task_end=not flat)
+            self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr),
+                          "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
+                          "alpha": torch.optim.Adam([self.loss.log_alpha], lr=L.lr)}
+        self.loss.to(self.device)           # before any optimiser step: Adam's state follows the parameters
+        self.params = [p for o in self.optim.values() for g in o.param_groups for p in g["params"]]
+        self.acting = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).cpu()
+        self.nonfinite, self._in_a_row = 0, 0
+
+    def update(self, batch) -> dict | None:
+        """One gradient step on ``batch``; None (and nothing changed) when it was not finite."""
+        out = self.loss(batch.to(self.device))
+        for opt in self.optim.values():
+            opt.zero_grad()
+        total = sum(v for k, v in out.items() if k.startswith("loss_"))
+        total.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(self.params, self.cfg.grad_clip)
+        if not (torch.isfinite(total) and torch.isfinite(grad_norm)):
+            self.nonfinite, self._in_a_row = self.nonfinite + 1, self._in_a_row + 1
+            if self._in_a_row >= self.cfg.max_nonfinite:
+                raise NonFiniteError(f"{self._in_a_row} updates in a row had a non-finite loss or gradient "
+                                     "(training diverged); the run's last checkpoint is kept. Try a lower "
+                                     "learner.lr or learner.grad_clip, and resume from it or start anew")
+            return None
+        self._in_a_row = 0
+        for opt in self.optim.values():
+            opt.step()
+        if hasattr(self.loss, "update_target"):
+            self.loss.update_target(self.cfg.tau)
+        return out
+
+    def sync_acting(self):
+        """Copy the learner's actor into the CPU actor the collector runs (a no-op on a CPU learner)."""
+        if self.acting is not self.actor:
+            self.acting.load_state_dict(self.actor.state_dict())
+
+    def state_dict(self) -> dict:
+        return {"models": {"loss": self.loss.state_dict(), "actor": self.actor.state_dict()},
+                "optim": {k: o.state_dict() for k, o in self.optim.items()}}
+
+    def load_state_dict(self, state: dict):
+        self.loss.load_state_dict(state["models"]["loss"])
+        for name, opt in self.optim.items():
+            opt.load_state_dict(state["optim"][name])
+        self.sync_acting()
