@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 from envs.factory import make_env, planner_config
 from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy, load_actor
-from trainers.policy import operator_policy
+from rlops.modules import operator_policy
 
 
 def main():

@@ -23,7 +23,7 @@ from rlops.evaluation import single_operator_trial
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from trainers import checkpoint as ckpt
 from trainers.evaluate import load_actor
-from trainers.policy import operator_policy
+from rlops.modules import operator_policy
 from trainers.train import train
 
 DEFAULTS = ["task=stack", "task.episode_steps=180", "scheduler=planner",

@@ -25,7 +25,7 @@ from omegaconf import OmegaConf
 from envs.factory import CONF_DIR, make_env, planner_config
 from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy, load_actor, task_config
-from trainers.policy import operator_policy
+from rlops.modules import operator_policy
 from trainers.train import train
 
 RECIPE = ["scheduler=planner", "demos=scripted", "learner.hidden=128", "learner.batch_size=256",

@@ -20,7 +20,7 @@ from envs.scripted import ScriptedOperators
 from rlops.evaluation import single_operator_trial
 from trainers import checkpoint as ckpt
 from trainers.evaluate import load_actor, task_config
-from trainers.policy import operator_policy
+from rlops.modules import operator_policy
 
 
 class Recorder:

@@ -21,8 +21,8 @@ from torchrl.data import Bounded
 from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate
 
-from trainers.loss import MultiOperatorSACLoss
-from trainers.networks import MultiHeadActor, MultiHeadCritic
+from rlops.objectives import MultiOperatorSACLoss
+from rlops.modules import MultiHeadActor, MultiHeadCritic
 
 OBS, ACT = 48, 4
 

@@ -43,3 +43,12 @@ def make_env(task_cfg, env_cfg, scheduler_cfg, operators_cfg, seed: int = 0):
                        dict(operators_cfg.hold_steps), scheduler,
                        CubeOperatorObservation(task, base.num_cubes), OPERATOR_OBS_DIM)
     return env, task
+
+
+def tray_env(task: str = "stack", scheduler: str = "planner", num_envs: int = 1, seed: int = 0, rewards: str = "rlops"):
+    """The tray task's operator env with the defaults of ``conf/`` (``env/rlops_tray`` in TorchRL's
+    config store, ``envs.configs``)."""
+    from omegaconf import OmegaConf
+    conf = lambda group, name: OmegaConf.load(CONF_DIR / group / f"{name}.yaml")
+    env_cfg = OmegaConf.merge(conf("env", "tray"), {"num_envs": num_envs, "rewards": rewards})
+    return make_env(conf("task", task), env_cfg, conf("scheduler", scheduler), conf("operators", "paper"), seed=seed)[0]

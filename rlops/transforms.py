@@ -280,12 +280,9 @@ def _transforms(env: TransformedEnv):
         env = env.base_env
 
 
-def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,
-                 hold_steps: dict[str, int], scheduler, observation_fn: Callable | None = None,
-                 observation_dim: int | None = None) -> TransformedEnv:
-    """Wrap ``env`` so it outputs ``predicates``, the scheduled ``operator`` and ``binding``, one
-    reward per operator of ``task``, ``operator_success`` and, given ``observation_fn``, the
-    binding-relative policy input ``operator_obs``."""
+def operator_transforms(task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable, hold_steps: dict[str, int],
+                        scheduler, observation_fn: Callable | None = None, observation_dim: int | None = None) -> Compose:
+    """The transforms that make an env operator-conditioned, in order (``operator_env``)."""
     missing = [o for o in task.operators if o not in hold_steps]
     if missing:
         raise ValueError(f"hold_steps has no entry for operator(s) {missing} of the domain")
@@ -294,4 +291,14 @@ def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, rewar
                   Schedule(scheduler)]
     if observation_fn is not None:
         transforms.append(OperatorObservation(observation_fn, observation_dim))
-    return TransformedEnv(env, Compose(*transforms))
+    return Compose(*transforms)
+
+
+def operator_env(env: EnvBase, task: SymbolicTask, grounding_fn: Callable, reward_fn: Callable,
+                 hold_steps: dict[str, int], scheduler, observation_fn: Callable | None = None,
+                 observation_dim: int | None = None) -> TransformedEnv:
+    """Wrap ``env`` so it outputs ``predicates``, the scheduled ``operator`` and ``binding``, one
+    reward per operator of ``task``, ``operator_success`` and, given ``observation_fn``, the
+    binding-relative policy input ``operator_obs``."""
+    return TransformedEnv(env, operator_transforms(task, grounding_fn, reward_fn, hold_steps, scheduler,
+                                                   observation_fn, observation_dim))

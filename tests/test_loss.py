@@ -10,8 +10,8 @@ from torchrl.data import Bounded
 from torchrl.modules import NormalParamExtractor, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss
 
-from trainers.loss import MultiOperatorSACLoss
-from trainers.networks import MultiHeadActor, MultiHeadCritic
+from rlops.objectives import MultiOperatorSACLoss
+from rlops.modules import MultiHeadActor, MultiHeadCritic
 
 B, D, A, K, H, GAMMA = 16, 12, 4, 3, 32, 0.9
 
@@ -183,7 +183,7 @@ def test_soft_target_update_moves_by_tau():
 
 def test_n_step_returns_across_batches_and_episode_ends():
     from tensordict import TensorDict
-    from trainers.nstep import NStep
+    from rlops.nstep import NStep
 
     def rollout(T, t0):
         t = torch.arange(t0, t0 + T, dtype=torch.float32)
@@ -210,7 +210,8 @@ def test_n_step_returns_across_batches_and_episode_ends():
 def test_flat_sac_reads_the_task_reward_only(fixed_noise):
     torch.manual_seed(0)
     actor, critic = MultiHeadActor(D, A, 1, hidden=H), MultiHeadCritic(D, A, 1, hidden=H)
-    flat = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, reward_key="task_reward", bootstrap_through_task_end=False)
+    flat = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, bootstrap_through_task_end=False)
+    flat.set_keys(reward="task_reward")
     data = batch()
     data["next", "task_reward"] = torch.randn(B, 1)
     q = lambda td: flat(td)["loss_qvalue"]
@@ -222,7 +223,7 @@ def test_flat_sac_reads_the_task_reward_only(fixed_noise):
 
 
 def test_behaviour_cloning_leaves_a_head_without_rows_untouched():
-    from trainers.loss import OperatorBCLoss
+    from rlops.objectives import OperatorBCLoss
     torch.manual_seed(0)
     actor = MultiHeadActor(D, A, K, hidden=H)
     data = batch()

@@ -62,11 +62,11 @@ def test_quickstart_notebook_runs():
 
 
 def test_weighted_scheduler_prefers_its_main_operator():
-    from rlops.examples.lamp_world import HERE
+    from rlops.examples.lamp_world import DATA
     from rlops.schedulers import make_scheduler
     from rlops.symbolic import SymbolicTask
     import pytest
-    task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
+    task = SymbolicTask.load(DATA / "lamps_domain.pddl", DATA / "lamps_problem.pddl")
     sched = make_scheduler("weighted", task, {"approach": 1, "switch": 1}, main="switch", main_prob=0.9)
     preds = torch.zeros(2000, len(task.atoms), dtype=torch.bool)
     variant, _ = sched._choose(preds, None)
@@ -77,11 +77,11 @@ def test_weighted_scheduler_prefers_its_main_operator():
 
 
 def test_learned_scheduler_monte_carlo_update():
-    from rlops.examples.lamp_world import HERE
+    from rlops.examples.lamp_world import DATA
     from rlops.schedulers import LearnedScheduler
     from rlops.symbolic import SymbolicTask
     from tensordict import TensorDict
-    task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
+    task = SymbolicTask.load(DATA / "lamps_domain.pddl", DATA / "lamps_problem.pddl")
     sched = LearnedScheduler(task, {"approach": 1, "switch": 1}, horizon=3, rate=0.5, temperature=10.0,
                              decay=0.5, min_temperature=0.1)
     # one finished episode: approach, switch, approach (reward 0, 1, 3 in those slots), a 4th choice past the horizon

@@ -1,6 +1,6 @@
 """DAgger (``algo=dagger``): the learned heads act, the scripted operators label every state they
 visit with the action the scheduled operator's script would take there, and the heads are
-behaviour-cloned on those labels (``trainers.loss.OperatorBCLoss``)."""
+behaviour-cloned on those labels (``rlops.objectives.OperatorBCLoss``)."""
 from __future__ import annotations
 
 from tensordict import TensorDictBase

@@ -21,7 +21,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
 from envs.scripted import ScriptedOperators
-from trainers.nstep import NStep
+from rlops.nstep import NStep
 
 META = "demos.json"
 

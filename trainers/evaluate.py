@@ -22,8 +22,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from envs.factory import CONF_DIR, make_env, planner_config
 from rlops.evaluation import single_operator_trial
 from trainers import checkpoint as ckpt
-from trainers.networks import MultiHeadActor
-from trainers.policy import operator_policy
+from rlops.modules import MultiHeadActor
+from rlops.modules import operator_policy
 
 
 @torch.no_grad()

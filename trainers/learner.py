@@ -14,8 +14,8 @@ import copy
 import torch
 
 from envs.features import head_inputs
-from trainers.loss import MultiOperatorSACLoss, OperatorBCLoss
-from trainers.networks import MultiHeadActor, MultiHeadCritic
+from rlops.objectives import MultiOperatorSACLoss, OperatorBCLoss
+from rlops.modules import MultiHeadActor, MultiHeadCritic
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -55,8 +55,9 @@ class Learner:
         else:
             critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                             reward_key="task_reward" if flat else "reward",
                                              bootstrap_through_task_end=not flat)
+            if flat:
+                self.loss.set_keys(reward="task_reward")
             self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr),
                           "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
                           "alpha": torch.optim.Adam([self.loss.log_alpha], lr=L.lr)}

@@ -44,8 +44,8 @@ from trainers.dagger import ScriptedLabels
 from trainers.demos import MixedSampler, load_or_collect
 from trainers.learner import Learner
 from trainers.logs import RunLogger
-from trainers.nstep import NStep
-from trainers.policy import operator_policy
+from rlops.nstep import NStep
+from rlops.modules import operator_policy
 from trainers.replay import open_replay, replay_state
 
 ALGOS = ("sacx", "sac", "bc", "dagger")

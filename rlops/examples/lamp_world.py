@@ -4,7 +4,7 @@ It exists to show that ``rlops.transforms`` need nothing from ManiSkill: a PDDL 
 callable and a reward callable make it operator-conditioned (see ``operator_lamp_world``)."""
 from __future__ import annotations
 
-from pathlib import Path
+from importlib.resources import files
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -15,7 +15,7 @@ from rlops.schedulers import make_scheduler
 from rlops.symbolic import SymbolicTask
 from rlops.transforms import operator_env
 
-HERE = Path(__file__).parent
+DATA = files("rlops.examples")      # the PDDL files ship inside the package
 LAMPS = torch.tensor([0.2, 0.8])
 NEAR, STEP = 0.05, 0.1
 
@@ -93,7 +93,7 @@ def lamp_observation(td: TensorDictBase) -> torch.Tensor:
 
 
 def operator_lamp_world(num_envs: int = 2, scheduler: str = "planner", seed: int = 0):
-    task = SymbolicTask.load(HERE / "lamps_domain.pddl", HERE / "lamps_problem.pddl")
+    task = SymbolicTask.load(str(DATA / "lamps_domain.pddl"), str(DATA / "lamps_problem.pddl"))
     hold = {"approach": 1, "switch": 1}
     sched = make_scheduler(scheduler, task, hold, timeout=20, seed=seed)
     env = operator_env(LampWorld(num_envs, seed=seed), task, lamp_predicates, lamp_rewards, hold, sched,

@@ -1,4 +1,5 @@
-"""Multi-operator networks: every operator's head in one batched pass, no Python loop over operators.
+"""Multi-operator networks, and the acting policy: every operator's head in one batched pass, no
+Python loop over operators.
 
 ``MultiHeadActor``: shared trunk obs -> h -> h, then K tanh-Gaussian heads h -> h -> (loc, scale),
 as batched matmuls; outputs ``[B, K, A]``. ``MultiHeadCritic``: twin critics, each a trunk obs -> h
@@ -9,6 +10,8 @@ its Q networks). Widths and activation come from config.
 the shared trunk runs once per distinct column mask (two in the cube world: with and without the
 goal) with the other columns zeroed, and each head reads its mask's trunk output. So every head
 sees the input its own operator is defined on, on every transition, whatever operator ran.
+
+``operator_policy``: the acting policy, the scheduled operator's head of a ``MultiHeadActor``.
 """
 from __future__ import annotations
 
@@ -16,7 +19,9 @@ import math
 
 import torch
 from torch import nn
-from torchrl.modules import NormalParamExtractor
+from tensordict.nn import TensorDictModule
+from torchrl.data import Bounded
+from torchrl.modules import NormalParamExtractor, ProbabilisticActor, TanhNormal
 
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "silu": nn.SiLU}
 
@@ -102,3 +107,27 @@ class MultiHeadCritic(nn.Module):
         x = torch.cat([self.inputs.gather(z, 1).expand(-1, K, -1, -1),
                        action.transpose(0, 1).unsqueeze(0).expand(z.shape[0], -1, -1, -1)], -1)
         return self.head2(self.act(self.head1(x))).squeeze(-1).transpose(1, 2)      # [Q, B, K]
+
+
+class ScheduledHead(nn.Module):
+    """``(operator_obs [B, D], operator [B, 1]) -> loc, scale [B, A]`` of head ``operator``
+    (of head 0 whatever the operator for a one-head actor: flat SAC)."""
+
+    def __init__(self, actor: MultiHeadActor):
+        super().__init__()
+        self.actor = actor
+
+    def forward(self, obs: torch.Tensor, operator: torch.Tensor):
+        loc, scale = self.actor(obs)
+        operator = operator.clamp(max=loc.shape[1] - 1)
+        idx = operator.reshape(-1, 1, 1).expand(-1, 1, loc.shape[-1])
+        return loc.gather(1, idx).squeeze(1), scale.gather(1, idx).squeeze(1)
+
+
+def operator_policy(actor: MultiHeadActor) -> ProbabilisticActor:
+    """Stochastic by default; deterministic (tanh of the mean) under
+    ``set_exploration_type(ExplorationType.DETERMINISTIC)``."""
+    module = TensorDictModule(ScheduledHead(actor), in_keys=["operator_obs", "operator"], out_keys=["loc", "scale"])
+    return ProbabilisticActor(module, in_keys=["loc", "scale"], out_keys=["action"], distribution_class=TanhNormal,
+                              distribution_kwargs={"low": -1.0, "high": 1.0},
+                              spec=Bounded(-1.0, 1.0, (actor.action_dim,)))

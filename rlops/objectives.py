@@ -4,13 +4,13 @@ trained on every transition with its own reward, in one batched pass.
 Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_function="l2"``):
 ``loss_qvalue_k = mean_b sum_twin (Q_k(s, a) - y_k)^2`` with
 ``y_k = r_k + gamma (1 - terminated) (min_twin Q'_k(s', a'_k) - alpha_k log pi_k(a'_k | s'))``
-(``gamma ** steps_to_next_obs`` for n-step transitions, ``trainers.nstep``),
+(``gamma ** steps_to_next_obs`` for n-step transitions, ``rlops.nstep``),
 ``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
 summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
 
 Two things differ from one ``SACLoss`` per operator, both because an operator is not the task:
-- ``s'`` is read from ``bootstrap_key`` (``rlops.transforms.OperatorObservation`` writes the next
+- ``s'`` is read from the ``bootstrap`` key (``rlops.transforms.OperatorObservation`` writes the next
   state under the binding the transition was taken with) when the batch has it: at a scheduler
   switch ``next.operator_obs`` already describes the next operator's binding.
 - ``bootstrap_through_task_end=True`` (operator heads) ignores ``terminated``: the task's success
@@ -18,57 +18,75 @@ Two things differ from one ``SACLoss`` per operator, both because an operator is
   terminal state (a terminal target of r alone would teach the stack head that holding beats
   releasing). Flat SAC on the task reward keeps ``terminated``.
 
-Both losses here return the scalar terms to minimise as ``loss_*`` (their sum is the update, as in
+Keys follow TorchRL's ``LossModule`` conventions: ``loss.set_keys(reward="task_reward")`` (flat
+SAC on the task's reward), ``set_keys(observation=...)`` for another env's input. Both losses here
+return the scalar terms to minimise as ``loss_*`` (their sum is the update, as in
 TorchRL) and ``per_operator``: diagnostics ``[K]`` in the domain's operator order.
 """
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import NestedKey, TensorDict, TensorDictBase
 from torch.func import functional_call
 from torchrl.modules import TanhNormal
 from torchrl.objectives import LossModule
 
-from trainers.networks import MultiHeadActor, MultiHeadCritic
-from trainers.nstep import STEPS_KEY
+from rlops.modules import MultiHeadActor, MultiHeadCritic
+from rlops.nstep import STEPS_KEY
 
 
 class MultiOperatorSACLoss(LossModule):
+    @dataclass
+    class _AcceptedKeys:
+        """The tensordict keys the loss reads (TorchRL's ``set_keys``)."""
+        observation: NestedKey = "operator_obs"
+        bootstrap: NestedKey = "operator_obs_bootstrap"      # under ``next``; falls back to observation
+        action: NestedKey = "action"
+        reward: NestedKey = "reward"                         # under ``next``: ``[B, K]``
+        terminated: NestedKey = "terminated"                 # under ``next``
+        steps_to_next_obs: NestedKey = STEPS_KEY
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
                  alpha_init: float = 0.2, target_entropy: float | None = None,
-                 observation_key: str = "operator_obs", reward_key: str = "reward",
-                 bootstrap_key: str = "operator_obs_bootstrap", bootstrap_through_task_end: bool = True):
+                 bootstrap_through_task_end: bool = True):
         super().__init__()
         self.actor, self.critic = actor, critic
         self.target_critic = copy.deepcopy(critic).requires_grad_(False)
         K, A = actor.num_operators, actor.action_dim
         self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
         self.target_entropy = -float(A) if target_entropy is None else float(target_entropy)
-        self.gamma, self.observation_key, self.reward_key = float(gamma), observation_key, reward_key
-        self.bootstrap_key, self.bootstrap_through_task_end = bootstrap_key, bool(bootstrap_through_task_end)
+        self.gamma, self.bootstrap_through_task_end = float(gamma), bool(bootstrap_through_task_end)
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        """No value estimator: the targets are computed in ``forward``."""
 
     def _policy(self, obs: torch.Tensor) -> TanhNormal:
         loc, scale = self.actor(obs)
         return TanhNormal(loc, scale, low=-1.0, high=1.0)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        obs = td[self.observation_key]
-        next_obs = td["next"].get(self.bootstrap_key, None)
-        next_obs = td["next", self.observation_key] if next_obs is None else next_obs
+        keys = self.tensor_keys
+        obs = td[keys.observation]
+        next_obs = td["next"].get(keys.bootstrap, None)
+        next_obs = td["next", keys.observation] if next_obs is None else next_obs
         K = self.actor.num_operators
         alpha = self.log_alpha.detach().exp()                                          # [K]
-        reward = td["next", self.reward_key]                                           # [B, K]
-        terminated = td["next", "terminated"].float()                                  # [B, 1]
+        reward = td["next", keys.reward]                                               # [B, K]
+        terminated = td["next", keys.terminated].float()                               # [B, 1]
         not_done = torch.ones_like(terminated) if self.bootstrap_through_task_end else 1.0 - terminated
-        steps = td.get(STEPS_KEY, None)                                                # n-step returns
+        steps = td.get(keys.steps_to_next_obs, None)                                   # n-step returns
         discount = self.gamma if steps is None else self.gamma ** steps.float()
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()
             next_value = self.target_critic(next_obs, next_action).min(0).values - alpha * next_log_prob
             target = reward + discount * not_done * next_value                        # [B, K]
-        action = td["action"].unsqueeze(1).expand(-1, K, -1)
+        action = td[keys.action].unsqueeze(1).expand(-1, K, -1)
         q = self.critic(obs, action)                                                   # [2, B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
 
@@ -97,16 +115,30 @@ class OperatorBCLoss(LossModule):
     pulled inside (-1, 1) by ``margin`` so the tanh-Gaussian log-likelihood stays finite at the
     gripper's +-1 commands."""
 
-    def __init__(self, actor: MultiHeadActor, *, observation_key: str = "operator_obs", margin: float = 1e-3):
+    @dataclass
+    class _AcceptedKeys:
+        """The tensordict keys the loss reads (TorchRL's ``set_keys``)."""
+        observation: NestedKey = "operator_obs"
+        action: NestedKey = "action"
+        operator: NestedKey = "operator"
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+
+    def __init__(self, actor: MultiHeadActor, *, margin: float = 1e-3):
         super().__init__()
-        self.actor, self.observation_key, self.margin = actor, observation_key, float(margin)
+        self.actor, self.margin = actor, float(margin)
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        """No value estimator."""
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        loc, scale = self.actor(td[self.observation_key])                              # [B, K, A]
+        keys = self.tensor_keys
+        loc, scale = self.actor(td[keys.observation])                                  # [B, K, A]
         K = self.actor.num_operators
-        op = td["operator"].reshape(-1).clamp(max=K - 1)
+        op = td[keys.operator].reshape(-1).clamp(max=K - 1)
         rows = torch.arange(op.shape[0], device=op.device)
-        target = td["action"].clamp(-1 + self.margin, 1 - self.margin)
+        target = td[keys.action].clamp(-1 + self.margin, 1 - self.margin)
         log_prob = TanhNormal(loc[rows, op], scale[rows, op], low=-1.0, high=1.0).log_prob(target)   # [B]
         counts = torch.bincount(op, minlength=K).float()
         per_operator = torch.zeros(K, device=op.device).index_add(0, op, -log_prob.detach()) / counts.clamp(min=1)
