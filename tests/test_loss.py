@@ -88,11 +88,28 @@ def torchrl_losses(actor, critic):
     return losses
 
 
-def test_equals_k_torchrl_sac_losses(fixed_noise):
+def move_targets(ours, theirs):
+    """Target critics that differ from the online ones, the same in both implementations."""
+    t = ours.target_critic
+    with torch.no_grad():
+        for p in t.parameters():
+            p.add_(0.1 * torch.randn_like(p))
+        for k, loss in enumerate(theirs):
+            params = loss.target_qvalue_network_params["module"]
+            for name, value in {"t1w": t.trunk1.weight, "t1b": t.trunk1.bias, "t2w": t.trunk2.weight,
+                                "t2b": t.trunk2.bias, "h1w": t.head1.weight[:, k], "h1b": t.head1.bias[:, k],
+                                "h2w": t.head2.weight[:, k], "h2b": t.head2.bias[:, k]}.items():
+                params[name].data.copy_(value)
+
+
+@pytest.mark.parametrize("moved_targets", [False, True])
+def test_equals_k_torchrl_sac_losses(fixed_noise, moved_targets):
     torch.manual_seed(0)
     actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
     ours = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, bootstrap_through_task_end=False)   # as SACLoss
     theirs = torchrl_losses(actor, critic)
+    if moved_targets:
+        move_targets(ours, theirs)
     data = batch()
     out = ours(data.clone())
     total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
@@ -117,11 +134,14 @@ def test_equals_k_torchrl_sac_losses(fixed_noise):
         q = dict(loss.qvalue_network_params.flatten_keys(".").items())
         qgrad = lambda name: next(v.grad for key, v in q.items() if key.endswith(name))
         assert torch.allclose(critic.head1.weight.grad[:, k], qgrad("h1w"), atol=1e-5)
+        assert torch.allclose(critic.head2.bias.grad[:, k], qgrad("h2b"), atol=1e-5)
         assert torch.allclose(ours.log_alpha.grad[k], loss.log_alpha.grad, atol=1e-5)
     trunk_sum = sum(dict(l.actor_network_params.flatten_keys(".").items())
                     [next(key for key in l.actor_network_params.flatten_keys(".").keys() if "trunk.0.weight" in key)].grad
                     for l in theirs)
     assert torch.allclose(actor.trunk[0].weight.grad, trunk_sum, atol=1e-5)
+    critic_trunk_sum = sum(dict(l.qvalue_network_params.flatten_keys(".").items())["module.t1w"].grad for l in theirs)
+    assert torch.allclose(critic.trunk1.weight.grad, critic_trunk_sum, atol=1e-5)   # the twins' shared trunks
 
 
 def test_operator_heads_bootstrap_through_the_task_end(fixed_noise):

@@ -139,3 +139,18 @@ def test_the_slurm_launcher_config_composes():
     launcher = yaml.safe_load(out.stdout)["hydra"]["launcher"]
     assert launcher["_target_"] == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
     assert launcher["partition"] == "gpu" and launcher["cpus_per_task"] == 2 and launcher["timeout_min"] == 720
+
+
+def test_the_learned_schedulers_table_survives_a_kill(tmp_path):
+    run_dir = tmp_path / "sacq"
+    driver = tmp_path / "driver.py"
+    driver.write_text(DRIVER)
+    cmd = [sys.executable, str(driver), *SMALL, "scheduler=learned", "task.episode_steps=100", "collector.frames=300",
+           "eval.every_frames=100000", "resume=auto", f"hydra.run.dir={run_dir}"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    killed = subprocess.run(cmd, env={**env, "KILL_AT_SAVE": "2"}, capture_output=True, timeout=600)
+    assert killed.returncode == -signal.SIGKILL                    # cut while writing the final checkpoint
+    assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["scheduler"]["episodes"] == 2
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["scheduler"]["episodes"] == 3   # 2 + 1, not 1

@@ -1,4 +1,5 @@
 """rlops' transforms on a small non-ManiSkill TorchRL env with its own PDDL domain."""
+import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
@@ -172,6 +173,53 @@ def test_planner_dead_end_after_steps_without_a_plan():
     td["predicates"] = ok
     assert int(sched(td)["sched_no_plan"]) == 0
     assert PlannerScheduler(task, hold).dead_end(td) is None              # off unless asked
+
+
+def test_planner_rechooses_after_a_disturbance_held_for_disturbance_hold_steps():
+    from rlops.schedulers import PlannerScheduler
+    from rlops.symbolic import SymbolicTask
+    from tensordict import TensorDict
+    from envs.factory import CONF_DIR
+    task = SymbolicTask.load(CONF_DIR / "pddl/cubes_domain.pddl", CONF_DIR / "pddl/stack.pddl")
+    sched = PlannerScheduler(task, dict.fromkeys(task.operators, 100), timeout=1000, fallback="open")
+    start = task.init.clone()
+    plan = sched.planner.plan(start)
+    near = start
+    for v in plan[:3]:                                                    # three steps done: a shorter plan
+        near = sched._applied(near, v)
+    assert len(sched.planner.plan(near)) == len(plan) - 3
+    td = TensorDict({"predicates": near.unsqueeze(0), "is_init": torch.ones(1, 1, dtype=torch.bool)}, [1])
+    td = sched(td)
+    chosen = int(td["sched_variant"])
+    td["is_init"] = torch.zeros(1, 1, dtype=torch.bool)
+    td["predicates"] = start.unsqueeze(0)                                 # undone: the plan is 3 steps longer
+    for step in range(1, 21):
+        td = sched(td)
+        rechosen = int(td["sched_steps"]) == 0
+        assert rechosen == (step == 20), step                            # 19 steps are not enough, 20 are
+    assert int(td["sched_variant"]) != chosen and int(td["sched_variant"]) == plan[0]
+
+
+@pytest.mark.parametrize("problem,operator,timeout", [("stack", "reach", 45), ("insert", "insert", 90)])
+def test_an_operator_is_rechosen_at_its_own_timeout(problem, operator, timeout):
+    from omegaconf import OmegaConf
+    from rlops.schedulers import make_scheduler
+    from rlops.symbolic import SymbolicTask
+    from tensordict import TensorDict
+    from envs.factory import CONF_DIR
+    task = SymbolicTask.load(CONF_DIR / "pddl/cubes_domain.pddl", CONF_DIR / f"pddl/{problem}.pddl")
+    ops = OmegaConf.load(CONF_DIR / "operators/paper.yaml")
+    sched = make_scheduler("planner", task, dict.fromkeys(task.operators, 1000), timeout=ops.timeout, fallback="open")
+    state = task.init.clone()
+    while task.ground[sched.planner.plan(state)[0]].name != operator:   # walk the plan to the operator
+        state = sched._applied(state, sched.planner.plan(state)[0])
+    td = TensorDict({"predicates": state.unsqueeze(0), "is_init": torch.ones(1, 1, dtype=torch.bool)}, [1])
+    td = sched(td)
+    assert task.operators[int(td["operator"])] == operator
+    td["is_init"] = torch.zeros(1, 1, dtype=torch.bool)
+    for step in range(1, timeout + 1):                                 # its effect never comes
+        td = sched(td)
+        assert (int(td["sched_steps"]) == 0) == (step == timeout), step
 
 
 def test_schedule_truncates_dead_ends():
