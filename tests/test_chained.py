@@ -43,11 +43,12 @@ def test_planner_recovers_when_the_cube_is_dropped_mid_carry(make_operator_env):
     env, task = make_operator_env("stack", seed=5)
     policy = ScriptedOperators(task, env.base_env.num_cubes)
     td = env.reset()
-    ops, dropped, drop_steps = [], False, 0
+    ops, disturbed, dropped, drop_steps = [], [], False, 0
     for _ in range(env.base_env.episode_steps):
         td = policy(td)
         name = task.operators[int(td["operator"])]
         ops.append(name)
+        disturbed.append(int(td["sched_disturbed"]))
         height = float(td["state", "cube_pos"][0, 0, 2])
         if not dropped and name in ("move", "stack") and height > 0.06:
             drop_steps = 6                                     # the gripper opens mid-carry
@@ -60,8 +61,10 @@ def test_planner_recovers_when_the_cube_is_dropped_mid_carry(make_operator_env):
             break
         td = env.step_mdp(td)
     assert dropped
-    after = ops[next(i for i, o in enumerate(ops) if o in ("move", "stack")):]
-    assert "reach" in after, "the planner did not go back to reach the dropped cube"
+    carry = next(i for i, o in enumerate(ops) if o in ("move", "stack"))
+    assert "reach" in ops[carry:], "the planner did not go back to reach the dropped cube"
+    back = carry + ops[carry:].index("reach")
+    assert disturbed[back - 1] == 19, "reach was chosen again by a time-out, not by the disturbance"
     assert bool(td["next", "terminated"][0]), "the task was not finished after the drop"
 
 
