@@ -47,6 +47,7 @@ def resolve(path: str, task: SymbolicTask, kwargs: dict | None = None):
 def make_operator_transforms(domain: str, problem: str, grounding: str, rewards: str, hold_steps: dict,
                              scheduler: dict, observation: str | None = None, observation_dim: int | None = None,
                              callable_kwargs: dict | None = None) -> Compose:
+    """``transform/rlops_operators``: load the task, resolve its callables, build its scheduler."""
     task = SymbolicTask.load(domain, problem)
     kwargs = dict(callable_kwargs or {})
     sched = dict(scheduler)

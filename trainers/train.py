@@ -139,7 +139,7 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     if state is not None:
         learner.load_state_dict(state)
         ckpt.set_rng_state(state["rng"])
-        frames, updates, learner.nonfinite = state["frames"], state["updates"], state.get("nonfinite", 0)
+        frames, updates, learner.nonfinite = state["frames"], state["updates"], state["nonfinite"]
         n_step.load_state_dict(state["n_step"])
         cut = n_step.flush()      # steps waiting for their n-step window: the restarted envs cut their episodes
         if cut is not None and cut.numel():
