@@ -169,3 +169,14 @@ def test_every_collector_worker_starts_from_its_own_seed():
     first, again = first_cubes(), first_cubes()
     assert not torch.allclose(first[0], first[1])                  # the workers' starts differ
     assert torch.allclose(first, again)                            # and are reproducible
+
+
+def test_a_run_may_resume_with_other_threads_or_device_but_no_other_change():
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        saved = ckpt.comparable(compose("train", overrides=["learner.threads=1", "resume=auto"]))
+        alone = compose("train", overrides=["learner.threads=2", "learner.device=cpu"])
+        other = compose("train", overrides=["learner.threads=1", "learner.lr=1e-3"])
+    assert ckpt.config_diff(ckpt.comparable(alone), ckpt.comparable(saved)) == []
+    assert ckpt.config_diff(ckpt.comparable(other), ckpt.comparable(saved)) == ["learner.lr: checkpoint 0.0003, now 0.001"]

@@ -5,6 +5,7 @@ A checkpoint holds tensors and plain Python values only, and is read with
 """
 from __future__ import annotations
 
+import copy
 import random
 from pathlib import Path
 
@@ -31,10 +32,17 @@ def set_rng_state(state: dict):
     random.setstate(state["python"])
 
 
+HOW_NOT_WHAT = ("learner.threads", "learner.device")    # may change on resume: the same run, run elsewhere
+
+
 def comparable(cfg) -> dict:
-    """The config a checkpoint must match: everything but where and whether to resume."""
-    c = OmegaConf.to_container(cfg, resolve=True)
+    """The config a checkpoint must match: everything but whether to resume and how many threads
+    or which device run it (a paired run may continue alone, a CPU run on a GPU)."""
+    c = OmegaConf.to_container(cfg, resolve=True) if not isinstance(cfg, dict) else copy.deepcopy(cfg)
     c.pop("resume", None)
+    for key in HOW_NOT_WHAT:
+        group, name = key.split(".")
+        c.get(group, {}).pop(name, None)
     return c
 
 
@@ -71,7 +79,7 @@ def load(path: Path, cfg=None) -> dict:
     if not isinstance(state, dict) or "config" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not an rlops checkpoint (no config or models in it)")
     if cfg is not None:
-        diff = config_diff(comparable(cfg), state["config"])
+        diff = config_diff(comparable(cfg), comparable(state["config"]))
         if diff:
             raise CheckpointError(f"{path} was written by another config; resume with the same overrides, "
                                   "or start a new run. Differences:\n  " + "\n  ".join(diff))
