@@ -102,8 +102,8 @@ def move_targets(ours, theirs):
                 params[name].data.copy_(value)
 
 
-@pytest.mark.parametrize("moved_targets", [False, True])
-def test_equals_k_torchrl_sac_losses(fixed_noise, moved_targets):
+@pytest.mark.parametrize("moved_targets,n_step", [(False, False), (True, False), (True, True)])
+def test_equals_k_torchrl_sac_losses(fixed_noise, moved_targets, n_step):
     torch.manual_seed(0)
     actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
     ours = MultiOperatorSACLoss(actor, critic, gamma=GAMMA, bootstrap_through_task_end=False)   # as SACLoss
@@ -111,6 +111,8 @@ def test_equals_k_torchrl_sac_losses(fixed_noise, moved_targets):
     if moved_targets:
         move_targets(ours, theirs)
     data = batch()
+    if n_step:      # gamma ** m per transition, as TorchRL's TD0 estimator reads steps_to_next_obs
+        data["steps_to_next_obs"] = torch.randint(1, 4, (B, 1), generator=torch.Generator().manual_seed(1))
     out = ours(data.clone())
     total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
     total.backward()
