@@ -153,18 +153,22 @@ class ManiSkillEnv(EnvBase):
         self._last_gripper = action[:, 3:4].clone()
         self._steps += 1
         state = self._read_state()
-        success = self._success() & ~blown_up(state)
+        blowup = blown_up(state)
+        success = self._success() & ~blowup
         self._held = torch.where(success, self._held + 1, torch.zeros_like(self._held))
-        return self._output(reward=success.float().unsqueeze(-1), state=state)
+        return self._output(reward=success.float().unsqueeze(-1), state=state, blowup=blowup)
 
-    def _output(self, reward, state: TensorDict) -> TensorDict:
-        blowup = blown_up(state).unsqueeze(-1)
+    def _output(self, reward, state: TensorDict, blowup: torch.Tensor | None = None) -> TensorDict:
+        blowup = (blown_up(state) if blowup is None else blowup).unsqueeze(-1)
         terminated = (self._held >= C.TASK_HOLD_STEPS).unsqueeze(-1)
         truncated = ((self._steps >= self.episode_steps).unsqueeze(-1) | blowup) & ~terminated
-        out = TensorDict(observation=self._observation().nan_to_num(0.0, 0.0, 0.0),
-                         state=state.apply(lambda v: v.nan_to_num(0.0, 0.0, 0.0) if v.is_floating_point() else v),
-                         terminated=terminated, truncated=truncated, done=terminated | truncated,
-                         physics_blowup=blowup, batch_size=self.batch_size, device=self.device)
+        observation = self._observation()
+        if blowup.any():      # only a blown-up env can hold non-finite values: zero them, none reach a buffer
+            observation = observation.nan_to_num(0.0, 0.0, 0.0)
+            state = state.apply(lambda v: v.nan_to_num(0.0, 0.0, 0.0) if v.is_floating_point() else v)
+        out = TensorDict(observation=observation, state=state, terminated=terminated, truncated=truncated,
+                         done=terminated | truncated, physics_blowup=blowup, batch_size=self.batch_size,
+                         device=self.device)
         if reward is not None:
             out["reward"] = reward
         return out

@@ -194,6 +194,7 @@ def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(t
     monkeypatch.setattr(evaluate, "make_env", lambda task, env, sched, ops, seed: used.append(sched.name) or
                         real(task, env, sched, ops, seed=seed))
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        cfg = compose("evaluate", overrides=[f"checkpoint={tmp_path / 'uniform.pt'}", "episodes=1", "operator_trials=0"])
+        cfg = compose("evaluate", overrides=["episodes=1", "operator_trials=0"])
+    cfg.checkpoint = str(tmp_path / "uniform.pt")    # set, not overridden: TorchRL's store has a `checkpoint` group
     evaluate.main(cfg)
     assert used == ["planner"]
