@@ -3,6 +3,9 @@ whatever the number of cubes (``CubeOperatorObservation``), and which of its col
 operator's head reads (``head_inputs``)."""
 from __future__ import annotations
 
+import itertools
+import math
+
 import torch
 from tensordict import TensorDictBase
 
@@ -19,10 +22,44 @@ ANGULAR_SCALE = 0.2         # s / rad
 LEAD_SCALE = 1.0 / EE_STEP  # the controller target's lead over the TCP, in steps of full action
 
 
+def _cube_symmetries() -> torch.Tensor:
+    """The 24 rotations that map a cube onto itself, as unit quaternions (wxyz): the identity,
+    half turns about the 3 face axes, quarter turns about them, half turns about the 6 edge
+    diagonals and third turns about the 4 body diagonals."""
+    quats = [(1.0, 0.0, 0.0, 0.0)] + [tuple(float(i == j) for j in range(4)) for i in (1, 2, 3)]
+    for i, j in itertools.combinations(range(4), 2):
+        for sign in (1.0, -1.0):
+            q = [0.0] * 4
+            q[i], q[j] = 1.0, sign
+            quats.append(tuple(v / math.sqrt(2) for v in q))
+    quats += [(0.5, 0.5 * a, 0.5 * b, 0.5 * c) for a, b, c in itertools.product((1.0, -1.0), repeat=3)]
+    return torch.tensor(quats)
+
+
+CUBE_SYMMETRIES = _cube_symmetries()     # [24, 4]
+
+
+def canonical_cube_quat(q: torch.Tensor) -> torch.Tensor:
+    """``[..., 4] -> [..., 4]``: the orientation a cube shows whatever face is up. Of the 24
+    quaternions ``q * s`` that describe the same cube (``s`` a cube symmetry, applied in the cube's
+    frame), the one nearest the identity, with w >= 0. The sim's raw quaternion of a cube that rolled
+    90 degrees in the grasp is far from any the heads were trained on, although the cube sits exactly
+    as an upright one: the learned insert failed on 8 of 8 such cubes, which the scripted insert
+    seated (bench/RESULTS.md)."""
+    s = CUBE_SYMMETRIES.to(q)
+    w1, x1, y1, z1 = q.unsqueeze(-2).unbind(-1)                               # [..., 1]
+    w2, x2, y2, z2 = s.unbind(-1)                                             # [24]
+    prod = torch.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+    best = prod[..., 0].abs().argmax(-1, keepdim=True)                        # [..., 1]
+    out = prod.gather(-2, best.unsqueeze(-1).expand(*best.shape, 4)).squeeze(-2)
+    return out * torch.where(out[..., :1] < 0, -1.0, 1.0)
+
+
 class CubeOperatorObservation:
     """``td -> [B, 34]``: TCP position in the workspace (-1..1) and velocity, the controller
     target's lead over the TCP, finger openings, wrist force (tanh), last gripper action; the bound
-    cube relative to the TCP, its orientation, velocities and height; its goal (on the target cube,
+    cube relative to the TCP, its orientation (``canonical_cube_quat``), velocities and height; its goal (on the target cube,
     or seated in the target slot) relative to the cube, whether the target is a slot, whether there
     is a target.
 
@@ -51,7 +88,7 @@ class CubeOperatorObservation:
             (s["tcp_pos"] - self.centre.to(dev)) / self.half.to(dev), VELOCITY_SCALE * s["tcp_vel"],
             LEAD_SCALE * (s["target_pos"] - s["tcp_pos"]),
             s["finger_open"], torch.tanh(s["finger_force"] / 10), s["last_gripper_action"],
-            POSITION_SCALE * (cube - s["tcp_pos"]), s["cube_quat"][rows, blk_i],
+            POSITION_SCALE * (cube - s["tcp_pos"]), canonical_cube_quat(s["cube_quat"][rows, blk_i]),
             VELOCITY_SCALE * s["cube_linvel"][rows, blk_i], ANGULAR_SCALE * s["cube_angvel"][rows, blk_i],
             POSITION_SCALE * (cube[:, 2:3] - CUBE_HALF),
             POSITION_SCALE * (goal - cube) * has_tgt, (tgt >= N).float().unsqueeze(-1), has_tgt,

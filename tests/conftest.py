@@ -27,12 +27,12 @@ def make_operator_env():
         env.close()
 
 
-def place_cube(env, i: int, xyz, yaw: float = 0.0, sim: int = 0):
-    """Put cube i of the (base) ManiSkillEnv at a known pose."""
+def place_cube(env, i: int, xyz, yaw: float = 0.0, sim: int = 0, quat=None):
+    """Put cube i of the (base) ManiSkillEnv at a known pose (``quat``, wxyz, overrides ``yaw``)."""
     from mani_skill.utils.structs import Pose
     import math
     task = env._sims[sim]
-    q = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]])
+    q = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]] if quat is None else [quat])
     task.cubes[i].set_pose(Pose.create_from_pq(torch.tensor([xyz], dtype=torch.float32), q))
     task.cubes[i].set_linear_velocity(torch.zeros(1, 3))
     task.cubes[i].set_angular_velocity(torch.zeros(1, 3))

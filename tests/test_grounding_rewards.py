@@ -129,6 +129,34 @@ def test_operator_features_are_the_same_whatever_operator_runs(make_operator_env
                      "stack": True, "insert": True}
 
 
+def test_cube_orientation_input_is_the_same_whatever_face_is_up(make_operator_env):
+    """A cube that rolled 90 degrees in the grasp is physically an upright cube; the heads must see
+    it as one (the learned insert failed on 8 of 8 rolled cubes the scripted insert seated)."""
+    import math
+    from mani_skill.utils.geometry.rotation_conversions import quaternion_multiply
+    from envs.features import CUBE_SYMMETRIES, CubeOperatorObservation, canonical_cube_quat
+    q = torch.nn.functional.normalize(torch.randn(500, 4, generator=torch.Generator().manual_seed(0)), dim=-1)
+    for sym in CUBE_SYMMETRIES:
+        assert torch.allclose(canonical_cube_quat(quaternion_multiply(q, sym.expand_as(q))), canonical_cube_quat(q), atol=1e-5)
+
+    env, task = make_operator_env("insert")
+    features = CubeOperatorObservation(task, 1)
+    g, c0 = task.objects.index("gripper"), task.objects.index("cube0")
+    yaw = torch.tensor([math.cos(0.1), 0.0, 0.0, math.sin(0.1)])
+    rolled = quaternion_multiply(yaw, torch.tensor([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]))
+    seen = []
+    for quat in (yaw, rolled):
+        td = env.reset()
+        place_cube(env.base_env, 0, [0.02, -0.03, CUBE_HALF], quat=quat.tolist())
+        td = settle(env, td, steps=10)
+        td["binding"] = torch.tensor([[g, c0, -1]])
+        seen.append((td["state", "cube_quat"][0, 0], features(td)[0, 18:22]))
+    (raw_up, up), (raw_rolled, rolled_in) = seen
+    assert (raw_up - raw_rolled).abs().max() > 0.3            # the sim's quaternions differ ...
+    assert torch.allclose(up, rolled_in, atol=2e-3)           # ... the heads' input does not
+    assert torch.allclose(up, yaw, atol=2e-3)
+
+
 def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     """Scripted STACK scored 7.6 per step holding the cube over its goal and 4.2 once placed and
     released with the arm withdrawn (Table III); rlops' e11 makes the placed state the optimum."""
