@@ -1,0 +1,127 @@
+"""Where a learned head leaves its teacher: Algorithm 2 trials of a learned operator (the scripted
+operators bring it to the trial's start) with every state it visits labelled by the scripted
+operator, compared per phase of the scripted rule (align over the goal, descend to staging, lower,
+release) and per action dimension.
+
+    python bench/bc_divergence.py checkpoint=runs/<bc run> operator=stack trials=20 seed=7000
+    python bench/bc_divergence.py demos=runs/<run>/demos operator=stack     # the teacher's labels only
+
+Prints per phase: steps, mean |learned - scripted| of the xyz command, how often the z command has
+the scripted sign, how often the gripper command does; then each trial's end (success, xy error
+and height above the goal) and how often the scripted z command flipped sign along the path.
+``demos=`` reads a demonstration buffer instead: per segment of the operator, its length, its
+"open" labels and the jumps of its z command while closed (what a smooth network cannot fit).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from bench.operator_failures import LearnedFor
+from envs.factory import load_task, make_env, planner_config
+from envs.grounding import CubeBinding, rest_point
+from envs.scripted import COARSE_ALIGN, OPEN, PLACE_ALIGN, ScriptedOperators
+from rlops.evaluation import single_operator_trial
+from rlops.modules import operator_policy
+from trainers import checkpoint as ckpt
+from trainers.evaluate import load_actor, task_config
+
+PHASES = ("align", "staging", "lower", "release")
+
+
+class Labelled:
+    """The learned head acting, the scripted operator's action on the same state kept beside it."""
+
+    def __init__(self, op: int, learned, scripted, binding: CubeBinding):
+        self.op, self.learned, self.scripted, self.binding = op, learned, scripted, binding
+        self.rows = []
+
+    def __call__(self, td):
+        if int(td["operator"][0]) == self.op:
+            teacher = self.scripted(td.clone())["action"][0]
+            s = td["state"]
+            blk, tgt = self.binding(td["binding"])
+            cube = s["cube_pos"][0, int(blk[0].clamp(min=0))]
+            err = cube - rest_point(s, tgt)[0]
+            td = self.learned(td)
+            self.rows.append({"action": td["action"][0].clone(), "teacher": teacher,
+                              "xy": float(err[:2].norm()), "dz": float(err[2])})
+            return td
+        return self.learned(td)
+
+
+def phase(row) -> str:
+    if row["teacher"][3] == OPEN:
+        return "release"
+    return "align" if row["xy"] > COARSE_ALIGN else "staging" if row["xy"] > PLACE_ALIGN else "lower"
+
+
+def demo_labels(path: str, operator: str):
+    """The teacher's labels of ``operator`` in a demonstration buffer, segment by segment."""
+    meta = json.loads((Path(path) / "demos.json").read_text())
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(meta["frames"]))
+    buffer.loads(path)
+    td = buffer[: len(buffer)]
+    op = load_task(task_config(meta["task"])).operators.index(operator)
+    rows = (td["operator"].reshape(-1) == op).nonzero().flatten()
+    segment = torch.cumsum(torch.cat([torch.ones(1, dtype=torch.long), (rows.diff() != 1).long()]), 0)
+    a = td["action"][rows]
+    same = segment[1:] == segment[:-1]
+    closed = (a[1:, 3] < 0) & (a[:-1, 3] < 0)
+    jumps = ((a[1:, 2] - a[:-1, 2]).abs() > 0.3) & same & closed
+    n = int(segment.max())
+    print(f"{operator}: {n} segments, {len(rows) / n:.1f} steps each, {float((a[:, 3] > 0).sum()) / n:.1f} "
+          f"'open' labels each, {float(jumps.sum()) / n:.2f} jumps of the z command (> 0.3) while closed each")
+
+
+def main():
+    args = OmegaConf.from_cli(sys.argv[1:])
+    if args.get("demos"):
+        return demo_labels(args.demos, args.get("operator", "stack"))
+    state = ckpt.load(args.checkpoint)
+    cfg = OmegaConf.create(state["config"])
+    seed, trials = int(args.get("seed", 7000)), int(args.get("trials", 20))
+    env, task = make_env(task_config(cfg.task.name), cfg.env, planner_config(), cfg.operators, seed=seed)
+    op = task.operators.index(args.get("operator", "stack"))
+    binding = CubeBinding(task, env.base_env.num_cubes)
+    scripted = ScriptedOperators(task, env.base_env.num_cubes)
+    labelled = Labelled(op, LearnedFor(op, operator_policy(load_actor(state, cfg)), scripted), scripted, binding)
+    stats, ends = defaultdict(list), []
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(trials):
+            labelled.rows = []
+            ok = single_operator_trial(env, labelled, op)
+            rows = labelled.rows
+            for r in rows:
+                stats[phase(r)].append(r)
+            z = torch.stack([r["teacher"][2] for r in rows]) if rows else torch.zeros(0)
+            flips = int(((z[1:] * z[:-1]) < 0).sum()) if len(z) > 1 else 0
+            ends.append((ok, rows[-1] if rows else None, len(rows), flips))
+    env.close()
+    print(f"{'phase':8s} {'steps':>6s} {'|dxyz|':>7s} {'z_sign_agrees':>14s} {'grip_agrees':>12s}")
+    for name in PHASES:
+        rows = stats.get(name, [])
+        if not rows:
+            print(f"{name:8s} {0:6d}")
+            continue
+        a, t = torch.stack([r["action"] for r in rows]), torch.stack([r["teacher"] for r in rows])
+        dxyz = (a[:, :3] - t[:, :3]).norm(dim=-1).mean()
+        z_ok = (torch.sign(a[:, 2]) == torch.sign(t[:, 2])).float().mean()
+        grip_ok = (torch.sign(a[:, 3]) == torch.sign(t[:, 3])).float().mean()
+        print(f"{name:8s} {len(rows):6d} {dxyz:7.3f} {z_ok:14.2f} {grip_ok:12.2f}")
+    for i, (ok, last, n, flips) in enumerate(ends):
+        where = f"xy={last['xy'] * 1000:5.1f}mm dz={last['dz'] * 1000:6.1f}mm" if last else "-"
+        print(f"trial {i:2d} success={ok!s:5s} steps={n:3d} end {where} scripted_z_sign_flips={flips}")
+    done = [ok for ok, *_ in ends if ok is not None]
+    print(f"learned_success={sum(done) / max(len(done), 1):.3f} trials={len(done)}")
+
+
+if __name__ == "__main__":
+    main()
