@@ -6,8 +6,9 @@ release) and per action dimension.
     python bench/bc_divergence.py checkpoint=runs/<bc run> operator=stack trials=20 seed=7000
     python bench/bc_divergence.py demos=runs/<run>/demos operator=stack     # the teacher's labels only
 
-Prints per phase: steps, mean |learned - scripted| of the xyz command, how often the z command has
-the scripted sign, how often the gripper command does; then each trial's end (success, xy error
+Prints per phase: steps, mean |learned - scripted| of the xy and z commands, the mean z command of
+each, how often the z command has the scripted sign (where the scripted one is not near zero), how
+often the gripper command does; then each trial's end (success, xy error
 and height above the goal) and how often the scripted z command flipped sign along the path.
 ``demos=`` reads a demonstration buffer instead: per segment of the operator, its length, its
 "open" labels and the jumps of its z command while closed (what a smooth network cannot fit).
@@ -105,17 +106,20 @@ def main():
             flips = int(((z[1:] * z[:-1]) < 0).sum()) if len(z) > 1 else 0
             ends.append((ok, rows[-1] if rows else None, len(rows), flips))
     env.close()
-    print(f"{'phase':8s} {'steps':>6s} {'|dxyz|':>7s} {'z_sign_agrees':>14s} {'grip_agrees':>12s}")
+    print(f"{'phase':8s} {'steps':>6s} {'|dxy|':>6s} {'|dz|':>6s} {'z_teacher':>9s} {'z_learned':>9s} "
+          f"{'z_sign_agrees':>14s} {'grip_agrees':>12s}")
     for name in PHASES:
         rows = stats.get(name, [])
         if not rows:
             print(f"{name:8s} {0:6d}")
             continue
         a, t = torch.stack([r["action"] for r in rows]), torch.stack([r["teacher"] for r in rows])
-        dxyz = (a[:, :3] - t[:, :3]).norm(dim=-1).mean()
-        z_ok = (torch.sign(a[:, 2]) == torch.sign(t[:, 2])).float().mean()
+        dxy, dz = (a[:, :2] - t[:, :2]).norm(dim=-1).mean(), (a[:, 2] - t[:, 2]).abs().mean()
+        moving = t[:, 2].abs() > 0.05                          # the sign of a near-zero command says nothing
+        z_ok = (torch.sign(a[moving, 2]) == torch.sign(t[moving, 2])).float().mean() if moving.any() else float("nan")
         grip_ok = (torch.sign(a[:, 3]) == torch.sign(t[:, 3])).float().mean()
-        print(f"{name:8s} {len(rows):6d} {dxyz:7.3f} {z_ok:14.2f} {grip_ok:12.2f}")
+        print(f"{name:8s} {len(rows):6d} {dxy:6.3f} {dz:6.3f} {t[:, 2].mean():9.3f} {a[:, 2].mean():9.3f} "
+              f"{z_ok:14.2f} {grip_ok:12.2f}")
     for i, (ok, last, n, flips) in enumerate(ends):
         where = f"xy={last['xy'] * 1000:5.1f}mm dz={last['dz'] * 1000:6.1f}mm" if last else "-"
         print(f"trial {i:2d} success={ok!s:5s} steps={n:3d} end {where} scripted_z_sign_flips={flips}")

@@ -14,6 +14,9 @@ from envs.tray import CUBE_HALF, EE_STEP, WORKSPACE_HIGH, WORKSPACE_LOW
 
 OPERATOR_OBS_DIM = 34
 GOAL_COLUMNS = slice(OPERATOR_OBS_DIM - 5, OPERATOR_OBS_DIM)    # goal - cube (3), is-slot, has-target
+# What reveals the previous actions: the TCP's velocity, the controller target's lead, the last
+# gripper command, the cube's velocity (carried, it moves with the TCP).
+MOTION_COLUMNS = [*range(3, 9), 14, *range(22, 25)]
 # Features are scaled to order one: the networks read 1 cm as 0.1 rather than 0.01, which made the
 # learned reach head markedly more precise (bench/RESULTS.md).
 POSITION_SCALE = 10.0       # 1 / m: relative positions in decimetres
@@ -95,12 +98,19 @@ class CubeOperatorObservation:
         ], -1)
 
 
-def head_inputs(task) -> torch.Tensor:
+def head_inputs(task, motion: bool = True) -> torch.Tensor:
     """bool ``[K, 34]``: the columns operator k's head reads. The goal is read only by operators
     whose PDDL action has a target parameter (open, stack, insert). The planner also binds a target
     to reach, lift and move (the scripted operators carry toward it), but their rewards ignore it,
-    and as an input it cost the learned reach head precision (see docs/architecture.md)."""
+    and as an input it cost the learned reach head precision (see docs/architecture.md).
+
+    ``motion=False`` hides ``MOTION_COLUMNS`` from every head: a cloned policy copies the previous
+    action they reveal instead of the teacher's rule (the copycat problem; the scripted operators
+    read none of them for stack), which is why behaviour cloning of stack failed
+    (bench/RESULTS.md)."""
     mask = torch.ones(len(task.operators), OPERATOR_OBS_DIM, dtype=torch.bool)
+    if not motion:
+        mask[:, MOTION_COLUMNS] = False
     targeted = torch.zeros(len(task.operators), dtype=torch.bool)
     if task.arity > 2:
         targeted[task.variant_op[task.variant_args[:, 2] >= 0]] = True

@@ -61,3 +61,20 @@ def test_the_learner_runs_on_the_device_asked_for_and_refuses_a_missing_one(monk
         make("learner.device=cuda")
     with pytest.raises(ValueError, match="learner.device='tpu' is unknown"):
         resolve_device("tpu")
+
+
+@pytest.mark.parametrize("algo", ["bc", "sacx"])
+def test_motion_inputs_false_hides_what_reveals_the_previous_action(algo):
+    """A cloned policy copies the previous action these columns reveal (the copycat problem)."""
+    from envs.features import MOTION_COLUMNS
+    learner, K = make(f"algo={algo}", "learner.motion_inputs=false")
+    obs = torch.randn(B, OPERATOR_OBS_DIM)
+    moved = obs.clone()
+    moved[:, MOTION_COLUMNS] = torch.randn(B, len(MOTION_COLUMNS))
+    loc, _ = learner.actor(obs)
+    assert torch.equal(loc, learner.actor(moved)[0])
+    kept = obs.clone()
+    kept[:, 0] += 1.0                                                  # the TCP's position is still read
+    assert not torch.allclose(loc, learner.actor(kept)[0])
+    default, _ = make(f"algo={algo}")
+    assert not torch.allclose(default.actor(obs)[0], default.actor(moved)[0])

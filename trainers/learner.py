@@ -47,7 +47,7 @@ class Learner:
         L = self.cfg = cfg.learner
         self.device = resolve_device(L.device)
         flat = cfg.algo == "sac"
-        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task))
+        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task, motion=L.motion_inputs))
         self.actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
         if cfg.algo in ("bc", "dagger"):
             self.loss = OperatorBCLoss(self.actor)
