@@ -11,7 +11,8 @@ each, how often the z command has the scripted sign (where the scripted one is n
 often the gripper command does; then each trial's end (success, xy error
 and height above the goal) and how often the scripted z command flipped sign along the path.
 ``demos=`` reads a demonstration buffer instead: per segment of the operator, its length, its
-"open" labels and the jumps of its z command while closed (what a smooth network cannot fit).
+"open" labels (and how many are the release decision, on a closed grasp) and the jumps of its z
+command while closed (what a smooth network cannot fit).
 """
 from __future__ import annotations
 
@@ -78,8 +79,11 @@ def demo_labels(path: str, operator: str):
     closed = (a[1:, 3] < 0) & (a[:-1, 3] < 0)
     jumps = ((a[1:, 2] - a[:-1, 2]).abs() > 0.3) & same & closed
     n = int(segment.max())
-    print(f"{operator}: {n} segments, {len(rows) / n:.1f} steps each, {float((a[:, 3] > 0).sum()) / n:.1f} "
-          f"'open' labels each, {float(jumps.sum()) / n:.2f} jumps of the z command (> 0.3) while closed each")
+    opening = a[:, 3] > 0
+    on_a_grasp = opening & (td["state", "finger_open"][rows].mean(-1) < 0.6)   # the release decision itself
+    print(f"{operator}: {n} segments, {len(rows) / n:.1f} steps each, {float(opening.sum()) / n:.1f} "
+          f"'open' labels each ({int(on_a_grasp.sum())} of {int(opening.sum())} on a closed grasp, of "
+          f"{len(rows)} labels), {float(jumps.sum()) / n:.2f} jumps of the z command (> 0.3) while closed each")
 
 
 def main():
