@@ -63,18 +63,22 @@ def test_the_learner_runs_on_the_device_asked_for_and_refuses_a_missing_one(monk
         resolve_device("tpu")
 
 
-@pytest.mark.parametrize("algo", ["bc", "sacx"])
-def test_motion_inputs_false_hides_what_reveals_the_previous_action(algo):
-    """A cloned policy copies the previous action these columns reveal (the copycat problem)."""
+@pytest.mark.parametrize("algo, hidden_by_default", [("bc", True), ("dagger", True), ("sacx", False)])
+def test_motion_inputs_false_hides_what_reveals_the_previous_action(algo, hidden_by_default):
+    """A cloned policy copies the previous action these columns reveal (the copycat problem), so
+    cloning hides them unless told otherwise; SAC-X reads them unless told otherwise."""
     from envs.features import MOTION_COLUMNS
-    learner, K = make(f"algo={algo}", "learner.motion_inputs=false")
     obs = torch.randn(B, OPERATOR_OBS_DIM)
     moved = obs.clone()
     moved[:, MOTION_COLUMNS] = torch.randn(B, len(MOTION_COLUMNS))
-    loc, _ = learner.actor(obs)
-    assert torch.equal(loc, learner.actor(moved)[0])
+
+    def ignores_motion(learner):
+        return torch.equal(learner.actor(obs)[0], learner.actor(moved)[0])
+
+    learner, K = make(f"algo={algo}", "learner.motion_inputs=false")
+    assert ignores_motion(learner)
     kept = obs.clone()
     kept[:, 0] += 1.0                                                  # the TCP's position is still read
-    assert not torch.allclose(loc, learner.actor(kept)[0])
-    default, _ = make(f"algo={algo}")
-    assert not torch.allclose(default.actor(obs)[0], default.actor(moved)[0])
+    assert not torch.allclose(learner.actor(obs)[0], learner.actor(kept)[0])
+    assert not ignores_motion(make(f"algo={algo}", "learner.motion_inputs=true")[0])
+    assert ignores_motion(make(f"algo={algo}")[0]) == hidden_by_default

@@ -41,15 +41,18 @@ def resolve_device(name: str) -> torch.device:
 
 class Learner:
     """One head per operator, each reading its operator's input columns
-    (``envs.features.head_inputs``), or one head for flat SAC (``algo=sac``)."""
+    (``envs.features.head_inputs``; cloned heads without the motion inputs unless
+    ``learner.motion_inputs`` says otherwise), or one head for flat SAC (``algo=sac``)."""
 
     def __init__(self, cfg, task, obs_dim: int, act_dim: int):
         L = self.cfg = cfg.learner
         self.device = resolve_device(L.device)
         flat = cfg.algo == "sac"
-        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task, motion=L.motion_inputs))
+        cloning = cfg.algo in ("bc", "dagger")
+        motion = not cloning if L.motion_inputs is None else bool(L.motion_inputs)
+        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task, motion=motion))
         self.actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
-        if cfg.algo in ("bc", "dagger"):
+        if cloning:
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr)}
         else:
