@@ -26,9 +26,9 @@ learner:
   grad_clip: 10.0
   utd: 1.0              # gradient updates per env frame
   n_step: 1             # n-step returns (1: the authors' one-step targets)
-  motion_inputs: null   # the heads read the TCP's and cube's velocities, the controller's lead and the last
-                        # gripper command (true) or not (false); null: true for sacx/sac, false for bc/dagger,
-                        # which copy the previous action they reveal (envs/features.py)
+  motion_inputs: null   # operator heads read the TCP's and cube's velocities, the controller's lead and the
+                        # last gripper command (true) or not (false); null: true for sacx, false for bc/dagger,
+                        # which copy the previous action they reveal (envs/features.py). Flat SAC reads all
   device: auto          # auto | cpu | cuda[:i]: networks, loss, optimisers and batches (envs stay on CPU)
   threads: null         # torch CPU threads of this process (null: torch's default); 1 per job for parallel sweeps
   max_nonfinite: 100    # non-finite updates in a row that stop the run (each one is skipped and counted)

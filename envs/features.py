@@ -62,9 +62,9 @@ def canonical_cube_quat(q: torch.Tensor) -> torch.Tensor:
 class CubeOperatorObservation:
     """``td -> [B, 34]``: TCP position in the workspace (-1..1) and velocity, the controller
     target's lead over the TCP, finger openings, wrist force (tanh), last gripper action; the bound
-    cube relative to the TCP, its orientation (``canonical_cube_quat``), velocities and height; its goal (on the target cube,
-    or seated in the target slot) relative to the cube, whether the target is a slot, whether there
-    is a target.
+    cube relative to the TCP, its orientation (``canonical_cube_quat``), velocities and height; its
+    goal (on the target cube, or seated in the target slot) relative to the cube, whether the target
+    is a slot, whether there is a target.
 
     The input depends on the binding only, not on the scheduled operator: every head is trained on
     every transition, so each must see the same state whatever operator ran (``head_inputs`` says
@@ -106,8 +106,7 @@ def head_inputs(task, motion: bool = True) -> torch.Tensor:
 
     ``motion=False`` hides ``MOTION_COLUMNS`` from every head: a cloned policy copies the previous
     action they reveal instead of the teacher's rule (the copycat problem; the scripted operators
-    read none of them for stack), which is why behaviour cloning of stack failed
-    (bench/RESULTS.md)."""
+    read none of them for stack), one reason behaviour cloning of stack failed (bench/RESULTS.md)."""
     mask = torch.ones(len(task.operators), OPERATOR_OBS_DIM, dtype=torch.bool)
     if not motion:
         mask[:, MOTION_COLUMNS] = False
