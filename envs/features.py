@@ -7,6 +7,7 @@ import itertools
 import math
 
 import torch
+from mani_skill.utils.geometry.rotation_conversions import quaternion_raw_multiply, standardize_quaternion
 from tensordict import TensorDictBase
 
 from envs.grounding import CubeBinding, rest_point
@@ -49,14 +50,9 @@ def canonical_cube_quat(q: torch.Tensor) -> torch.Tensor:
     90 degrees in the grasp is far from any the heads were trained on, although the cube sits exactly
     as an upright one: the learned insert failed on 8 of 8 such cubes, which the scripted insert
     seated (bench/RESULTS.md)."""
-    s = CUBE_SYMMETRIES.to(q)
-    w1, x1, y1, z1 = q.unsqueeze(-2).unbind(-1)                               # [..., 1]
-    w2, x2, y2, z2 = s.unbind(-1)                                             # [24]
-    prod = torch.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
-    best = prod[..., 0].abs().argmax(-1, keepdim=True)                        # [..., 1]
-    out = prod.gather(-2, best.unsqueeze(-1).expand(*best.shape, 4)).squeeze(-2)
-    return out * torch.where(out[..., :1] < 0, -1.0, 1.0)
+    same = quaternion_raw_multiply(q.unsqueeze(-2), CUBE_SYMMETRIES.to(q))    # [..., 24, 4]
+    best = same[..., 0].abs().argmax(-1, keepdim=True)                        # [..., 1]
+    return standardize_quaternion(same.gather(-2, best.unsqueeze(-1).expand(*best.shape, 4)).squeeze(-2))
 
 
 class CubeOperatorObservation:
