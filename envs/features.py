@@ -14,6 +14,9 @@ from envs.grounding import CubeBinding, rest_point
 from envs.tray import CUBE_HALF, EE_STEP, WORKSPACE_HIGH, WORKSPACE_LOW
 
 OPERATOR_OBS_DIM = 34
+# Bumped whenever a column changes meaning at the same size, so that stored data of the old meaning
+# is refused rather than read wrongly. 2: the cube's orientation up to its symmetry.
+OPERATOR_OBS_VERSION = 2
 GOAL_COLUMNS = slice(OPERATOR_OBS_DIM - 5, OPERATOR_OBS_DIM)    # goal - cube (3), is-slot, has-target
 # What reveals the previous actions: the TCP's velocity, the controller target's lead, the last
 # gripper command, the cube's velocity (carried, it moves with the TCP).

@@ -1,4 +1,6 @@
 """Demonstration-guided SAC-X and DAgger: the demonstration buffer, its reuse, the mixed batches."""
+import json
+import shutil
 import subprocess
 
 import pytest
@@ -6,6 +8,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from envs.features import OPERATOR_OBS_VERSION
 from test_train import metrics, train_cmd
 from trainers import checkpoint as ckpt
 from trainers.demos import MixedSampler
@@ -39,7 +42,6 @@ def demo_run(tmp_path_factory):
 
 
 def test_demonstrations_count_in_the_frame_budget(demo_run):
-    import json
     meta = json.loads((demo_run / "demos" / "demos.json").read_text())
     assert meta["frames"] == 200 and meta["task"] == "stack" and meta["episodes"] >= 1
     logged = sorted({f for f, m, _ in metrics(demo_run) if m == "frames_per_s"})
@@ -61,6 +63,17 @@ def test_demonstrations_are_reused_by_path_and_refused_elsewhere(demo_run, tmp_p
     empty = subprocess.run(train_cmd(tmp_path / "empty", "demos=scripted", f"demos.path={tmp_path}"),
                            capture_output=True, text=True, timeout=600)
     assert empty.returncode != 0 and "holds no demonstrations" in empty.stderr
+
+
+def test_demonstrations_of_an_older_observation_are_refused(demo_run, tmp_path):
+    """Same size, other meaning (raw cube quaternions before version 2): read, they would mislead."""
+    old = tmp_path / "old_demos"
+    shutil.copytree(demo_run / "demos", old)
+    meta = json.loads((old / "demos.json").read_text())
+    (old / "demos.json").write_text(json.dumps({**meta, "obs_version": 1}))
+    out = subprocess.run(train_cmd(tmp_path / "run", "demos=scripted", "demos.frames=200", f"demos.path={old}"),
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode != 0 and f"obs_version: theirs 1, this run {OPERATOR_OBS_VERSION}" in out.stderr
 
 
 def test_dagger_clones_the_scripted_labels_of_its_own_states(tmp_path):

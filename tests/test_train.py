@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from envs.features import OPERATOR_OBS_VERSION
 from trainers import checkpoint as ckpt
 
 SMALL = ["task=stack", "collector.frames_per_batch=100", "collector.warmup_frames=200",
@@ -81,6 +82,19 @@ def test_resume_refuses_a_checkpoint_from_another_config(short_run, tmp_path):
                                    f"resume={short_run}"), capture_output=True, text=True, timeout=600)
     assert out.returncode != 0
     assert "written by another config" in out.stderr and "learner.lr" in out.stderr
+
+
+def test_a_checkpoint_of_older_policy_inputs_is_refused_to_resume_and_evaluated_with_a_warning(short_run, tmp_path):
+    from omegaconf import OmegaConf
+    state = ckpt.load(short_run)
+    assert state["obs_version"] == OPERATOR_OBS_VERSION
+    cfg = OmegaConf.create(state["config"])
+    for old in ({**state, "obs_version": OPERATOR_OBS_VERSION - 1}, {k: v for k, v in state.items() if k != "obs_version"}):
+        torch.save(old, tmp_path / ckpt.CHECKPOINT)
+        with pytest.raises(ckpt.CheckpointError, match=f"version {OPERATOR_OBS_VERSION - 1}, and this rlops reads"):
+            ckpt.load(tmp_path, cfg)
+        with pytest.warns(UserWarning, match="some columns mean another thing"):
+            assert ckpt.load(tmp_path)["frames"] == state["frames"]
 
 
 def test_corrupt_checkpoint_is_refused(tmp_path):

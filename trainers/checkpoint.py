@@ -1,4 +1,5 @@
-"""Checkpoints that resume a run exactly and refuse what does not belong to it.
+"""Checkpoints that resume a run exactly and refuse what does not belong to it: another config,
+or policy inputs of another meaning (``obs_version``; evaluating such a policy only warns).
 
 A checkpoint holds tensors and plain Python values only, and is read with
 ``torch.load(weights_only=True)``: loading never unpickles arbitrary objects.
@@ -7,11 +8,14 @@ from __future__ import annotations
 
 import copy
 import random
+import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 from omegaconf import OmegaConf
+
+from envs.features import OPERATOR_OBS_VERSION
 
 CHECKPOINT = "checkpoint.pt"
 
@@ -78,6 +82,13 @@ def load(path: Path, cfg=None) -> dict:
                               "it may be truncated or from another program") from exc
     if not isinstance(state, dict) or "config" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not an rlops checkpoint (no config or models in it)")
+    version = state.get("obs_version", 1)          # checkpoints before the field read version 1
+    if version != OPERATOR_OBS_VERSION:
+        what = (f"{path} was trained on policy inputs of version {version}, and this rlops reads version "
+                f"{OPERATOR_OBS_VERSION} (envs/features.py: OPERATOR_OBS_VERSION): some columns mean another thing")
+        if cfg is not None:      # resuming would train on replay data of both meanings
+            raise CheckpointError(f"{what}. Start a new run, or resume with the rlops revision that wrote it")
+        warnings.warn(f"{what}; its success may differ from what it scored in training", stacklevel=2)
     if cfg is not None:
         diff = config_diff(comparable(cfg), comparable(state["config"]))
         if diff:

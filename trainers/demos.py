@@ -4,7 +4,7 @@ into every batch at a fixed ratio (RLPD's symmetric sampling; ``demos.ratio``).
 The scripted operators run under the run's own scheduler, so the demonstrations hold the same
 kind of transitions the learner collects, with every operator's reward stored: every head trains
 on them with its own reward, as on its own data. The buffer is written under the run directory
-(``demos/``) and reused by path (``demos.path=<dir>``) by runs of the same task and observation.
+(``demos/``) and reused by path (``demos.path=<dir>``) by runs of the same task and observation (its size and ``OPERATOR_OBS_VERSION``).
 
     python -m trainers.train demos=scripted                    # 20 k demonstration frames, 50/50
     python -m trainers.train demos=scripted demos.path=runs/<run>/demos   # reuse a run's demos
@@ -20,6 +20,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
+from envs.features import OPERATOR_OBS_VERSION
 from envs.scripted import ScriptedOperators
 from rlops.nstep import NStep
 
@@ -32,7 +33,7 @@ class DemoError(ValueError):
 
 def _meta(cfg, obs_dim: int) -> dict:
     return {"task": cfg.task.name, "scheduler": cfg.scheduler.name, "obs_dim": int(obs_dim),
-            "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards}
+            "obs_version": OPERATOR_OBS_VERSION, "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards}
 
 
 def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> TensorDictReplayBuffer:

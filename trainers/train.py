@@ -35,6 +35,7 @@ from torchrl.collectors import Collector, MultiSyncCollector
 from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env, planner_config
+from envs.features import OPERATOR_OBS_VERSION
 from envs.scripted import ScriptedOperators
 from rlops.stats import OperatorStats
 from rlops.transforms import schedule_of
@@ -165,9 +166,10 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     latest, out, t0 = {}, None, time.time()
 
     def checkpoint():      # the buffer's metadata first: the checkpoint, written last, is the record
-        state = {"config": ckpt.comparable(cfg), "frames": frames, "updates": updates, "wandb_id": logger.id,
-                 "nonfinite": learner.nonfinite, "replay": replay_state(buffer, run_dir),
-                 "n_step": n_step.state_dict(), "rng": ckpt.rng_state(), **learner.state_dict()}
+        state = {"config": ckpt.comparable(cfg), "obs_version": OPERATOR_OBS_VERSION, "frames": frames,
+                 "updates": updates, "wandb_id": logger.id, "nonfinite": learner.nonfinite,
+                 "replay": replay_state(buffer, run_dir), "n_step": n_step.state_dict(), "rng": ckpt.rng_state(),
+                 **learner.state_dict()}
         if scheduler is not None:
             state["scheduler"] = scheduler.learned_state()
         ckpt.save(run_dir, state)
