@@ -4,10 +4,12 @@ resume) against RAM, on real transitions of the STACK operator env, in one run.
     python bench/replay_storage.py [--frames 150000] [--batch 256] [--threads 1]
 
 Collects 500 frames with random actions, tiles them to ``--frames`` rows in each storage, then
-times (a) sampling a batch (median of 200) and (b) a checkpoint's buffer write: TorchRL's
-``dumps`` of the memmap storage in its own directory (metadata only) against saving the whole
-buffer as one dict with ``torch.save`` (what rlops did before). Last line:
-``sample_ratio_memmap_vs_memory=<x> checkpoint_ratio_dumps_vs_dict=<y>``.
+times (a) sampling a batch (median of 200, the buffers in turn) and (b) a checkpoint's buffer
+write: TorchRL's ``dumps`` of the memmap storage in its own directory (metadata only) against
+saving the whole buffer as one dict with ``torch.save`` (what rlops did before). The storages:
+every entry the env writes, in RAM and memmap, and memmap with the SAC-X loss's keys only (what
+``trainers.replay`` keeps). Last line: ``sample_ratio_memmap_vs_memory=<x>
+checkpoint_ratio_dumps_vs_dict=<y> sample_ratio_loss_keys_vs_all=<z>``.
 """
 from __future__ import annotations
 
@@ -22,7 +24,11 @@ from omegaconf import OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
+from bench.update_throughput import timed_alternating
 from envs.factory import CONF_DIR, make_env
+from rlops.modules import MultiHeadActor, MultiHeadCritic
+from rlops.objectives import MultiOperatorSACLoss
+from trainers.replay import KeepKeys
 
 
 def transitions(n: int):
@@ -33,6 +39,11 @@ def transitions(n: int):
     batch = next(iter(collector)).reshape(-1)
     collector.shutdown()
     return batch
+
+
+def sacx_loss_keys() -> list:
+    K, obs, act = 7, 34, 4
+    return MultiOperatorSACLoss(MultiHeadActor(obs, act, K, 8), MultiHeadCritic(obs, act, K, 8)).in_keys
 
 
 def median_ms(step, repeats: int) -> float:
@@ -55,21 +66,27 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         buffers = {"memory": TensorDictReplayBuffer(storage=LazyTensorStorage(1_000_000)),
-                   "memmap": TensorDictReplayBuffer(storage=LazyMemmapStorage(1_000_000, scratch_dir=tmp / "mm" / "storage"))}
+                   "memmap": TensorDictReplayBuffer(storage=LazyMemmapStorage(1_000_000, scratch_dir=tmp / "mm" / "storage")),
+                   "memmap, loss keys": TensorDictReplayBuffer(
+                       storage=LazyMemmapStorage(1_000_000, scratch_dir=tmp / "keys" / "storage"),
+                       transform=KeepKeys(sacx_loss_keys()))}
         for buffer in buffers.values():
             for _ in range(args.frames // len(chunk)):
                 buffer.extend(chunk.clone())
-        sample = {k: median_ms(lambda b=b: b.sample(args.batch), 200) for k, b in buffers.items()}
+        sample = {k: 1000 * t for k, t in
+                  zip(buffers, timed_alternating([lambda b=b: b.sample(args.batch) for b in buffers.values()], 200))}
+        kept = len(buffers["memmap, loss keys"][:1].exclude("index").keys(True, True))
         mem = buffers["memory"]
         write = {"dumps (memmap)": median_ms(lambda: buffers["memmap"].dumps(tmp / "mm"), 5),
                  "torch.save dict": median_ms(lambda: torch.save(mem[: len(mem)].to_dict(), tmp / "buffer.pt"), 3)}
         size = (tmp / "buffer.pt").stat().st_size / 2**20
-    print(f"{len(buffers['memmap'])} transitions of {len(chunk.keys(True, True))} entries, "
+    print(f"{len(buffers['memmap'])} transitions of {len(chunk.keys(True, True))} entries ({kept} kept for the loss), "
           f"dict checkpoint {size:.0f} MiB, threads={args.threads}")
     for k, v in {**{f"sample {args.batch} ({k})": v for k, v in sample.items()}, **write}.items():
         print(f"{k:<28} {v:9.2f} ms")
     print(f"sample_ratio_memmap_vs_memory={sample['memmap'] / sample['memory']:.2f} "
-          f"checkpoint_ratio_dumps_vs_dict={write['dumps (memmap)'] / write['torch.save dict']:.4f}")
+          f"checkpoint_ratio_dumps_vs_dict={write['dumps (memmap)'] / write['torch.save dict']:.4f} "
+          f"sample_ratio_loss_keys_vs_all={sample['memmap, loss keys'] / sample['memmap']:.2f}")
 
 
 if __name__ == "__main__":

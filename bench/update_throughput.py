@@ -3,9 +3,10 @@
     python bench/update_throughput.py [--batch 256] [--hidden 256] [--operators 7] [--threads 2]
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
-heads; (b) K TorchRL SACLoss updates, one per operator (the naive design, same widths); (c) one
-TorchRL SACLoss update; and this machine's float32 matmul rate. Prints the table, the achieved
-GFLOP/s of (a) as a share of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5).
+heads, with torch's default Adam and with the learner's fused one (timed in turn); (b) K TorchRL
+SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update; and this machine's float32 matmul rate. Prints the table, the achieved
+GFLOP/s of (a) as a share of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
+fused_adam_ratio=<fused (a) / (a)>.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from torchrl.objectives import SACLoss, SoftUpdate
 
 from rlops.objectives import MultiOperatorSACLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
+from trainers.learner import adam
 
 OBS, ACT = 48, 4
 
@@ -46,9 +48,24 @@ def timed(step, repeats: int) -> float:
     return statistics.median(times)
 
 
-def multi_operator_update(B, K, h):
+def timed_alternating(steps: list, repeats: int) -> list[float]:
+    """Median seconds of each step, timed in turn so that a noisy machine slows all alike."""
+    for step in steps:
+        for _ in range(3):
+            step()
+    times = [[] for _ in steps]
+    for _ in range(repeats):
+        for step, out in zip(steps, times):
+            t0 = time.perf_counter()
+            step()
+            out.append(time.perf_counter() - t0)
+    return [statistics.median(t) for t in times]
+
+
+def multi_operator_update(B, K, h, fused: bool = False):
     loss = MultiOperatorSACLoss(MultiHeadActor(OBS, ACT, K, h), MultiHeadCritic(OBS, ACT, K, h), gamma=0.89)
-    opt = torch.optim.Adam([p for p in loss.parameters() if p.requires_grad], lr=3e-4)
+    params = [p for p in loss.parameters() if p.requires_grad]
+    opt = adam(params, 3e-4) if fused else torch.optim.Adam(params, lr=3e-4)
     td = data(B, K, K)
 
     def step():
@@ -114,7 +131,8 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a = timed(multi_operator_update(B, K, h), args.repeats)
+    a, a_fused = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True)],
+                                   args.repeats)
     naive = [sac_update(B, h) for _ in range(K)]
     b = timed(lambda: [s() for s in naive], max(3, args.repeats // K))
     c = timed(sac_update(B, h), args.repeats)
@@ -123,10 +141,11 @@ def main():
     print(f"batch={B} hidden={h} operators={K} threads={args.threads}")
     print(f"{'update':<48} {'ms':>8}")
     print(f"{'(a) MultiOperatorSACLoss, K heads in one pass':<48} {a * 1e3:>8.1f}")
+    print(f"{'(a) with fused Adam (trainers.learner.adam)':<48} {a_fused * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
-    print(f"ratio_vs_naive={a / b:.2f}")
+    print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f}")
 
 
 if __name__ == "__main__":

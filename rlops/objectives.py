@@ -66,6 +66,14 @@ class MultiOperatorSACLoss(LossModule):
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         """No value estimator: the targets are computed in ``forward``."""
 
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        """What ``forward`` reads (the bootstrap and n-step keys only where present): all a replay
+        buffer needs to keep of a transition."""
+        k = self.tensor_keys
+        return [k.observation, k.action, k.steps_to_next_obs,
+                *(("next", key) for key in (k.bootstrap, k.observation, k.reward, k.terminated))]
+
     def _policy(self, obs: torch.Tensor) -> TanhNormal:
         loc, scale = self.actor(obs)
         return TanhNormal(loc, scale, low=-1.0, high=1.0)
@@ -131,6 +139,11 @@ class OperatorBCLoss(LossModule):
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         """No value estimator."""
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        """What ``forward`` reads."""
+        return [self.tensor_keys.observation, self.tensor_keys.action, self.tensor_keys.operator]
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys

@@ -44,6 +44,9 @@ def demo_run(tmp_path_factory):
 def test_demonstrations_count_in_the_frame_budget(demo_run):
     meta = json.loads((demo_run / "demos" / "demos.json").read_text())
     assert meta["frames"] == 200 and meta["task"] == "stack" and meta["episodes"] >= 1
+    saved = TensorDictReplayBuffer(storage=LazyTensorStorage(200))
+    saved.loads(demo_run / "demos")                  # saved whole, for runs whose loss reads other keys
+    assert {"operator", ("next", "operator_success"), ("next", "reward")} <= set(saved[:2].keys(True, True))
     logged = sorted({f for f, m, _ in metrics(demo_run) if m == "frames_per_s"})
     assert logged[0] == 200 + 100 and logged[-1] == 500             # 300 online frames after the 200 demos
     state = torch.load(demo_run / ckpt.CHECKPOINT, weights_only=True)

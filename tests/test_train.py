@@ -45,6 +45,16 @@ def test_short_training_run_writes_everything(short_run):
     assert state["frames"] == 400 and state["updates"] > 0
 
 
+def test_the_replay_keeps_only_what_the_loss_reads(short_run):
+    from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
+    replay = TensorDictReplayBuffer(storage=LazyMemmapStorage(10_000, scratch_dir=short_run / "buffer" / "storage"))
+    replay.loads(short_run / "buffer")
+    assert len(replay) == 400
+    assert set(replay[:4].exclude("index").keys(True, True)) == {"operator_obs", "action", ("next", "operator_obs"),
+                                                ("next", "operator_obs_bootstrap"), ("next", "reward"),
+                                                ("next", "terminated")}
+
+
 def test_evaluate_prints_chained_success(short_run, tmp_path):
     out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={short_run}", "episodes=1",
                           "operator_trials=1", f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,

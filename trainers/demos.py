@@ -16,6 +16,7 @@ from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
@@ -36,9 +37,10 @@ def _meta(cfg, obs_dim: int) -> dict:
             "obs_version": OPERATOR_OBS_VERSION, "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards}
 
 
-def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> TensorDictReplayBuffer:
-    """The run's demonstration buffer: loaded from ``demos.path`` or the run directory if it is there
-    (a resumed run keeps its demonstrations), else collected now and saved under the run."""
+def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path, keys: list[NestedKey]) -> TensorDictReplayBuffer:
+    """The run's demonstration buffer of ``keys`` (what its loss reads): loaded from ``demos.path``
+    or the run directory if it is there (a resumed run keeps its demonstrations), else collected
+    now and saved under the run whole (so that runs of other algorithms may reuse it)."""
     D = cfg.demos
     path = Path(D.path) if D.path else run_dir / "demos"
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(D.frames))
@@ -51,7 +53,7 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> Tens
                             + ", ".join(f"{k}: theirs {a!r}, this run {b!r}" for k, (a, b) in diff.items())
                             + "; drop demos.path to collect new ones")
         buffer.loads(path)
-        return buffer
+        return _keeping(buffer, keys)
     if D.path:
         raise DemoError(f"demos.path={D.path} holds no demonstrations ({META} missing); "
                         "point it at the demos/ folder of an earlier run, or drop it to collect new ones")
@@ -71,7 +73,14 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path) -> Tens
             "task_success": wins / max(episodes, 1)}
     (path / META).write_text(json.dumps(meta, indent=1))
     tqdm.write(f"demonstrations: {len(buffer)} frames, {episodes} episodes, task success {meta['task_success']:.2f}")
-    return buffer
+    return _keeping(buffer, keys)
+
+
+def _keeping(buffer: TensorDictReplayBuffer, keys: list[NestedKey]) -> TensorDictReplayBuffer:
+    """A copy of ``buffer`` in memory with ``keys`` only: sampling gathers those alone."""
+    kept = TensorDictReplayBuffer(storage=LazyTensorStorage(len(buffer)))
+    kept.extend(buffer[: len(buffer)].select(*keys, strict=False))
+    return kept
 
 
 class MixedSampler:

@@ -39,6 +39,13 @@ def resolve_device(name: str) -> torch.device:
     return device
 
 
+def adam(params, lr: float) -> torch.optim.Adam:
+    """Adam in one fused kernel per step (CPU and CUDA): 5 % of a SAC-X update on the 2-core CPU,
+    where torch's default, one small kernel per tensor, spent 12 % of the training loop in Adam
+    (bench/update_throughput.py)."""
+    return torch.optim.Adam(params, lr=lr, fused=True)
+
+
 class Learner:
     """One head per operator, each reading its operator's input columns
     (``envs.features.head_inputs``; cloned heads without the motion inputs unless
@@ -54,16 +61,15 @@ class Learner:
         self.actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
         if cloning:
             self.loss = OperatorBCLoss(self.actor)
-            self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr)}
+            self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
             critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
                                              bootstrap_through_task_end=not flat)
             if flat:
                 self.loss.set_keys(reward="task_reward")
-            self.optim = {"actor": torch.optim.Adam(self.actor.parameters(), lr=L.lr),
-                          "critic": torch.optim.Adam(critic.parameters(), lr=L.lr),
-                          "alpha": torch.optim.Adam([self.loss.log_alpha], lr=L.lr)}
+            self.optim = {"actor": adam(self.actor.parameters(), L.lr), "critic": adam(critic.parameters(), L.lr),
+                          "alpha": adam([self.loss.log_alpha], L.lr)}
         self.loss.to(self.device)           # before any optimiser step: Adam's state follows the parameters
         self.params = [p for o in self.optim.values() for g in o.param_groups for p in g["params"]]
         self.acting = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).cpu()

@@ -129,9 +129,9 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     L, C = cfg.learner, cfg.collector
     learner = Learner(cfg, task, obs_dim, act_dim)
     policy = operator_policy(learner.acting)
-    buffer = open_replay(cfg, run_dir, state and state["replay"])
-    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir)
-             if cfg.demos.frames else None)
+    buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
+    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
+                             learner.loss.in_keys) if cfg.demos.frames else None)
     sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)
     demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
     n_step = NStep(L.n_step, L.gamma)
