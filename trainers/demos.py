@@ -4,7 +4,8 @@ into every batch at a fixed ratio (RLPD's symmetric sampling; ``demos.ratio``).
 The scripted operators run under the run's own scheduler, so the demonstrations hold the same
 kind of transitions the learner collects, with every operator's reward stored: every head trains
 on them with its own reward, as on its own data. The buffer is written under the run directory
-(``demos/``) and reused by path (``demos.path=<dir>``) by runs of the same task and observation (its size and ``OPERATOR_OBS_VERSION``).
+(``demos/``) and reused by path (``demos.path=<dir>``) by runs of the same task and observation
+(its size and ``OPERATOR_OBS_VERSION``).
 
     python -m trainers.train demos=scripted                    # 20 k demonstration frames, 50/50
     python -m trainers.train demos=scripted demos.path=runs/<run>/demos   # reuse a run's demos
@@ -37,7 +38,8 @@ def _meta(cfg, obs_dim: int) -> dict:
             "obs_version": OPERATOR_OBS_VERSION, "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards}
 
 
-def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path, keys: list[NestedKey]) -> TensorDictReplayBuffer:
+def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
+                    keys: list[NestedKey]) -> TensorDictReplayBuffer:
     """The run's demonstration buffer of ``keys`` (what its loss reads): loaded from ``demos.path``
     or the run directory if it is there (a resumed run keeps its demonstrations), else collected
     now and saved under the run whole (so that runs of other algorithms may reuse it)."""

@@ -40,9 +40,9 @@ def resolve_device(name: str) -> torch.device:
 
 
 def adam(params, lr: float) -> torch.optim.Adam:
-    """Adam in one fused kernel per step (CPU and CUDA): 5 % of a SAC-X update on the 2-core CPU,
-    where torch's default, one small kernel per tensor, spent 12 % of the training loop in Adam
-    (bench/update_throughput.py)."""
+    """Adam in one fused kernel per step (CPU and CUDA): a SAC-X update 0.89x on the 2-core CPU
+    (bench/update_throughput.py), where torch's default, one small kernel per tensor, spent 12 %
+    of the training loop in Adam."""
     return torch.optim.Adam(params, lr=lr, fused=True)
 
 
