@@ -4,8 +4,9 @@
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
 heads, with torch's default Adam and with the learner's fused one (timed in turn); (b) K TorchRL
-SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update; and this machine's float32 matmul rate. Prints the table, the achieved
-GFLOP/s of (a) as a share of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
+SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update;
+and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
+of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
 fused_adam_ratio=<fused (a) / (a)>.
 """
 from __future__ import annotations
@@ -35,17 +36,6 @@ def data(B: int, K: int, reward_dims: int) -> TensorDict:
         ("next", "operator_obs"): torch.randn(B, OBS), ("next", "reward"): torch.randn(B, reward_dims),
         ("next", "terminated"): torch.zeros(B, 1, dtype=torch.bool),
         ("next", "done"): torch.zeros(B, 1, dtype=torch.bool)}, [B])
-
-
-def timed(step, repeats: int) -> float:
-    for _ in range(3):
-        step()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def timed_alternating(steps: list, repeats: int) -> list[float]:
@@ -107,16 +97,19 @@ def sac_update(B, h):
 
 
 def multi_operator_flops(B, K, h) -> float:
-    """Matmul FLOPs of one (a) update: forward passes count 1x, passes with gradients 3x."""
+    """Matmul FLOPs of one (a) update: forward passes count 1x, passes with weight and input
+    gradients 3x; the actor term's Q reuses the observation's embedding (``MultiHeadCritic.embed``)
+    and needs input gradients only (2x)."""
     actor = OBS * h + h * h + K * (h * h + h * 2 * ACT)
     critic = 2 * (OBS * h + h * h + K * ((h + ACT) * h + h))
-    macs = actor * (1 + 3) + critic * (1 + 3 + 3)      # next (no grad) + current; target + q + q(pi)
+    critic_pi = 2 * K * (ACT * h + h)                  # the action's share of the heads
+    macs = actor * (1 + 3) + critic * (1 + 3) + critic_pi * 2   # next + current; target + q; q(pi)
     return 2 * B * macs
 
 
 def matmul_rate(n=2048) -> float:
     a, b = torch.randn(n, n), torch.randn(n, n)
-    t = timed(lambda: a @ b, 10)
+    t = timed_alternating([lambda: a @ b], 10)[0]
     return 2 * n ** 3 / t
 
 
@@ -134,8 +127,8 @@ def main():
     a, a_fused = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True)],
                                    args.repeats)
     naive = [sac_update(B, h) for _ in range(K)]
-    b = timed(lambda: [s() for s in naive], max(3, args.repeats // K))
-    c = timed(sac_update(B, h), args.repeats)
+    b, = timed_alternating([lambda: [s() for s in naive]], max(3, args.repeats // K))
+    c, = timed_alternating([sac_update(B, h)], args.repeats)
     rate = matmul_rate()
     achieved = multi_operator_flops(B, K, h) / a
     print(f"batch={B} hidden={h} operators={K} threads={args.threads}")

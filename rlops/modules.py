@@ -43,7 +43,16 @@ class BatchedLinear(nn.Module):
         self.bias = nn.Parameter(torch.empty(*groups, 1, n_out).uniform_(-bound, bound))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.matmul(x, self.weight) + self.bias
+        return batched_addmm(self.bias, x, self.weight)
+
+
+def batched_addmm(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """``bias + x @ weight`` over the groups of ``weight [*G, n_in, n_out]`` (``x`` broadcast over
+    them), in one ``baddbmm``: the sum is written by the matmul instead of a pass of its own."""
+    groups = weight.shape[:-2]
+    x = x.expand(*groups, *x.shape[-2:]).reshape(-1, *x.shape[-2:])
+    bias = bias.expand(*groups, *bias.shape[-2:]).reshape(-1, *bias.shape[-2:])
+    return torch.baddbmm(bias, x, weight.reshape(-1, *weight.shape[-2:])).unflatten(0, groups)
 
 
 class HeadInputs(nn.Module):
@@ -87,26 +96,41 @@ class MultiHeadActor(nn.Module):
 
 
 class MultiHeadCritic(nn.Module):
+    """``forward(obs, action) = value(embed(obs), action)``: ``embed`` is everything that reads the
+    observation alone (the trunks and the observation's share of each head's first layer), so a loss
+    that scores two action sets on one observation (SAC's critic and actor terms) embeds it once."""
+
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
                  act: str = "relu", num_qvalue_nets: int = 2, head_inputs: torch.Tensor | None = None):
         super().__init__()
         Q, K = num_qvalue_nets, num_operators
+        self.hidden = hidden
         self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
         self.trunk1 = BatchedLinear((Q,), obs_dim, hidden)
         self.trunk2 = BatchedLinear((Q,), hidden, hidden)
-        self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)
+        self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)    # reads [trunk output, action]
         self.head2 = BatchedLinear((Q, K), hidden, 1)
         self.act = activation(act)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """obs ``[B, D]``, one action per operator ``[B, K, A]`` -> Q ``[2, B, K]``."""
+        return self.value(self.embed(obs), action)
+
+    def embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """obs ``[B, D]`` -> the observation's share of the heads' first layer ``[2, K, B, h]``."""
         G, B = len(self.inputs.masks), obs.shape[0]
         x = self.inputs(obs).reshape(1, G * B, -1)
         z = self.act(self.trunk2(self.act(self.trunk1(x)))).unflatten(1, (G, B))     # [Q, G, B, h]
-        K = action.shape[1]
-        x = torch.cat([self.inputs.gather(z, 1).expand(-1, K, -1, -1),
-                       action.transpose(0, 1).unsqueeze(0).expand(z.shape[0], -1, -1, -1)], -1)
-        return self.head2(self.act(self.head1(x))).squeeze(-1).transpose(1, 2)      # [Q, B, K]
+        return batched_addmm(self.head1.bias, self.inputs.gather(z, 1), self.head1.weight[..., :self.hidden, :])
+
+    def value(self, embedded: torch.Tensor, action: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
+        """Q ``[2, B, K]`` of actions ``[B, K, A]`` on an ``embed``-ed observation; ``detach_weights``
+        lets gradients reach the actions only (SAC's actor term)."""
+        w_action, w2, b2 = self.head1.weight[..., self.hidden:, :], self.head2.weight, self.head2.bias
+        if detach_weights:
+            w_action, w2, b2 = w_action.detach(), w2.detach(), b2.detach()
+        x = self.act(batched_addmm(embedded, action.transpose(0, 1).unsqueeze(0), w_action))   # [Q, K, B, h]
+        return batched_addmm(b2, x, w2).squeeze(-1).transpose(1, 2)                          # [Q, B, K]
 
 
 class ScheduledHead(nn.Module):

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
-from torch.func import functional_call
 from torchrl.modules import TanhNormal
 from torchrl.objectives import LossModule
 
@@ -95,12 +94,12 @@ class MultiOperatorSACLoss(LossModule):
             next_value = self.target_critic(next_obs, next_action).min(0).values - alpha * next_log_prob
             target = reward + discount * not_done * next_value                        # [B, K]
         action = td[keys.action].unsqueeze(1).expand(-1, K, -1)
-        q = self.critic(obs, action)                                                   # [2, B, K]
+        embedded = self.critic.embed(obs)                 # once for both terms: the observation is the same
+        q = self.critic.value(embedded, action)                                        # [2, B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
 
         new_action, log_prob = self._policy(obs).rsample_and_log_prob()                # [B, K, A], [B, K]
-        detached = {k: v.detach() for k, v in self.critic.named_parameters()}
-        q_new = functional_call(self.critic, detached, (obs, new_action)).min(0).values
+        q_new = self.critic.value(embedded.detach(), new_action, detach_weights=True).min(0).values
         loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
         loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
         per_operator = {"loss_actor": loss_actor.detach(), "loss_qvalue": loss_qvalue.detach(),
