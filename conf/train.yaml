@@ -18,6 +18,7 @@ resume: null            # null: a new run (refused where one is); auto: continue
 learner:
   hidden: 256
   activation: relu
+  critic_layer_norm: false  # LayerNorm before each critic activation (RLPD's, ManiSkill's SAC); see bench/RESULTS.md
   lr: 3.0e-4
   batch_size: 256
   gamma: 0.89           # the authors' code (LfGP: 0.99)

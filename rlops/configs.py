@@ -104,6 +104,7 @@ class MultiHeadActorConfig:
 
 @dataclass
 class MultiHeadCriticConfig(MultiHeadActorConfig):
+    layer_norm: bool = False
     _target_: str = "rlops.modules.MultiHeadCritic"
 
 

@@ -55,6 +55,20 @@ def batched_addmm(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> 
     return torch.baddbmm(bias, x, weight.reshape(-1, *weight.shape[-2:])).unflatten(0, groups)
 
 
+class BatchedLayerNorm(nn.Module):
+    """Layer normalisation of the last dimension with an affine map per group (``weight``,
+    ``bias`` ``[*G, 1, n]``), as RLPD's critics use between each linear layer and its activation."""
+
+    def __init__(self, groups: tuple[int, ...], n: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(*groups, 1, n))
+        self.bias = nn.Parameter(torch.zeros(*groups, 1, n))
+
+    def forward(self, x: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
+        w, b = (self.weight.detach(), self.bias.detach()) if detach_weights else (self.weight, self.bias)
+        return nn.functional.layer_norm(x, x.shape[-1:]) * w + b
+
+
 class HeadInputs(nn.Module):
     """Masks the observation once per distinct head input mask: ``[B, D]`` -> ``[G, B, D]``; ``gather``
     picks each head's group from a ``[G, ...]`` trunk output."""
@@ -98,10 +112,12 @@ class MultiHeadActor(nn.Module):
 class MultiHeadCritic(nn.Module):
     """``forward(obs, action) = value(embed(obs), action)``: ``embed`` is everything that reads the
     observation alone (the trunks and the observation's share of each head's first layer), so a loss
-    that scores two action sets on one observation (SAC's critic and actor terms) embeds it once."""
+    that scores two action sets on one observation (SAC's critic and actor terms) embeds it once.
+    ``layer_norm``: each hidden layer normalised before its activation (RLPD's critic)."""
 
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
-                 act: str = "relu", num_qvalue_nets: int = 2, head_inputs: torch.Tensor | None = None):
+                 act: str = "relu", num_qvalue_nets: int = 2, head_inputs: torch.Tensor | None = None,
+                 layer_norm: bool = False):
         super().__init__()
         Q, K = num_qvalue_nets, num_operators
         self.hidden = hidden
@@ -111,6 +127,11 @@ class MultiHeadCritic(nn.Module):
         self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)    # reads [trunk output, action]
         self.head2 = BatchedLinear((Q, K), hidden, 1)
         self.act = activation(act)
+        self.norms = nn.ModuleList([BatchedLayerNorm((Q,), hidden), BatchedLayerNorm((Q,), hidden),
+                                    BatchedLayerNorm((Q, K), hidden)]) if layer_norm else None
+
+    def _norm(self, i: int, x: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
+        return x if self.norms is None else self.norms[i](x, detach_weights)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """obs ``[B, D]``, one action per operator ``[B, K, A]`` -> Q ``[2, B, K]``."""
@@ -120,7 +141,8 @@ class MultiHeadCritic(nn.Module):
         """obs ``[B, D]`` -> the observation's share of the heads' first layer ``[2, K, B, h]``."""
         G, B = len(self.inputs.masks), obs.shape[0]
         x = self.inputs(obs).reshape(1, G * B, -1)
-        z = self.act(self.trunk2(self.act(self.trunk1(x)))).unflatten(1, (G, B))     # [Q, G, B, h]
+        z = self.act(self._norm(0, self.trunk1(x)))
+        z = self.act(self._norm(1, self.trunk2(z))).unflatten(1, (G, B))              # [Q, G, B, h]
         return batched_addmm(self.head1.bias, self.inputs.gather(z, 1), self.head1.weight[..., :self.hidden, :])
 
     def value(self, embedded: torch.Tensor, action: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
@@ -129,7 +151,8 @@ class MultiHeadCritic(nn.Module):
         w_action, w2, b2 = self.head1.weight[..., self.hidden:, :], self.head2.weight, self.head2.bias
         if detach_weights:
             w_action, w2, b2 = w_action.detach(), w2.detach(), b2.detach()
-        x = self.act(batched_addmm(embedded, action.transpose(0, 1).unsqueeze(0), w_action))   # [Q, K, B, h]
+        x = batched_addmm(embedded, action.transpose(0, 1).unsqueeze(0), w_action)         # [Q, K, B, h]
+        x = self.act(self._norm(2, x, detach_weights))
         return batched_addmm(b2, x, w2).squeeze(-1).transpose(1, 2)                          # [Q, B, K]
 
 

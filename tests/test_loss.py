@@ -254,3 +254,20 @@ def test_behaviour_cloning_leaves_a_head_without_rows_untouched():
     OperatorBCLoss(actor)(data)["loss_actor"].backward()
     assert actor.head2.weight.grad[1].abs().max() == 0 and actor.head1.bias.grad[1].abs().max() == 0
     assert actor.head2.weight.grad[0].abs().max() > 0 and actor.head2.weight.grad[2].abs().max() > 0
+
+
+def test_a_layer_norm_critic_normalises_its_layers_and_its_actor_term_moves_the_actor_only(fixed_noise):
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H, layer_norm=True)
+    plain = MultiHeadCritic(D, A, K, hidden=H)
+    plain.load_state_dict(critic.state_dict(), strict=False)          # the same linear layers
+    obs, act = torch.randn(B, D), torch.rand(B, K, A) * 2 - 1
+    q = critic(obs, act)
+    with torch.no_grad():                                              # a layer's scale is normalised away
+        for c in (critic, plain):
+            c.trunk1.weight.mul_(10.0), c.trunk1.bias.mul_(10.0)
+    assert torch.allclose(critic(obs, act), q, atol=1e-5) and not torch.allclose(plain(obs, act), q, atol=1e-2)
+    loss = MultiOperatorSACLoss(actor, critic, gamma=GAMMA)
+    loss(batch())["loss_actor"].backward()
+    assert all(p.grad is None for p in critic.parameters())           # the norms' weights are detached too
+    assert actor.head1.weight.grad.abs().sum() > 0

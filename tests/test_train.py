@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from envs.features import OPERATOR_OBS_VERSION
 from trainers import checkpoint as ckpt
@@ -222,3 +223,16 @@ def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(t
     cfg.checkpoint = str(tmp_path / "uniform.pt")    # set, not overridden: TorchRL's store has a `checkpoint` group
     evaluate.main(cfg)
     assert used == ["planner"]
+
+
+def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour(tmp_path):
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        now, with_norm = compose("train"), compose("train", overrides=["learner.critic_layer_norm=true"])
+    older = OmegaConf.to_container(now, resolve=True)
+    del older["learner"]["critic_layer_norm"]                        # written before the option
+    ckpt.save(tmp_path, {"config": older, "models": {}, "obs_version": OPERATOR_OBS_VERSION})
+    assert ckpt.load(tmp_path, now)["config"]["learner"]["critic_layer_norm"] is False
+    with pytest.raises(ckpt.CheckpointError, match="learner.critic_layer_norm: checkpoint False, now True"):
+        ckpt.load(tmp_path, with_norm)

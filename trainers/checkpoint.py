@@ -37,6 +37,7 @@ def set_rng_state(state: dict):
 
 
 HOW_NOT_WHAT = ("learner.threads", "learner.device")    # may change on resume: the same run, run elsewhere
+ADDED_SINCE = {"learner.critic_layer_norm": False}      # options added later: what a checkpoint without one ran
 
 
 def comparable(cfg) -> dict:
@@ -82,6 +83,9 @@ def load(path: Path, cfg=None) -> dict:
                               "it may be truncated or from another program") from exc
     if not isinstance(state, dict) or "config" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not an rlops checkpoint (no config or models in it)")
+    for key, value in ADDED_SINCE.items():
+        group, name = key.split(".")
+        state["config"].get(group, {}).setdefault(name, value)
     version = state.get("obs_version", 1)          # checkpoints before the field read version 1
     if version != OPERATOR_OBS_VERSION:
         what = (f"{path} was trained on policy inputs of version {version}, and this rlops reads version "

@@ -63,7 +63,8 @@ class Learner:
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
-            critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
+            critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs,
+                                     layer_norm=L.critic_layer_norm)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
                                              bootstrap_through_task_end=not flat)
             if flat:
