@@ -3,11 +3,12 @@
     python bench/update_throughput.py [--batch 256] [--hidden 256] [--operators 7] [--threads 2]
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
-heads, with torch's default Adam and with the learner's fused one (timed in turn); (b) K TorchRL
+heads, with torch's default Adam, with the learner's fused one, and with the fused one and
+LayerNorm critics (``learner.critic_layer_norm``; the three timed in turn); (b) K TorchRL
 SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update;
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
-fused_adam_ratio=<fused (a) / (a)>.
+fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>.
 """
 from __future__ import annotations
 
@@ -52,8 +53,9 @@ def timed_alternating(steps: list, repeats: int) -> list[float]:
     return [statistics.median(t) for t in times]
 
 
-def multi_operator_update(B, K, h, fused: bool = False):
-    loss = MultiOperatorSACLoss(MultiHeadActor(OBS, ACT, K, h), MultiHeadCritic(OBS, ACT, K, h), gamma=0.89)
+def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False):
+    loss = MultiOperatorSACLoss(MultiHeadActor(OBS, ACT, K, h), MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm),
+                                gamma=0.89)
     params = [p for p in loss.parameters() if p.requires_grad]
     opt = adam(params, 3e-4) if fused else torch.optim.Adam(params, lr=3e-4)
     td = data(B, K, K)
@@ -124,8 +126,8 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a, a_fused = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True)],
-                                   args.repeats)
+    a, a_fused, a_norm = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
+                                            multi_operator_update(B, K, h, fused=True, layer_norm=True)], args.repeats)
     naive = [sac_update(B, h) for _ in range(K)]
     b, = timed_alternating([lambda: [s() for s in naive]], max(3, args.repeats // K))
     c, = timed_alternating([sac_update(B, h)], args.repeats)
@@ -135,10 +137,11 @@ def main():
     print(f"{'update':<48} {'ms':>8}")
     print(f"{'(a) MultiOperatorSACLoss, K heads in one pass':<48} {a * 1e3:>8.1f}")
     print(f"{'(a) with fused Adam (trainers.learner.adam)':<48} {a_fused * 1e3:>8.1f}")
+    print(f"{'(a) fused Adam, LayerNorm critics':<48} {a_norm * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
-    print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f}")
+    print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}")
 
 
 if __name__ == "__main__":
