@@ -1,6 +1,7 @@
 """Learner update cost: the K-operator SAC-X loss against the naive design, in one run.
 
     python bench/update_throughput.py [--batch 256] [--hidden 256] [--operators 7] [--threads 2]
+    git worktree add /tmp/before <rev> && python bench/update_throughput.py --against /tmp/before
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
 heads, with torch's default Adam, with the learner's fused one, and with the fused one and
@@ -9,11 +10,16 @@ SACLoss updates, one per operator (the naive design, same widths); (c) one Torch
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
 fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>.
+``--against <checkout>`` also times that revision's fused (a), in turn with this one's, in this
+process (a noisy machine's runs of the script disagree by more than a change may gain), and
+prints ratio_vs_against=<this fused (a) / theirs>.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
+import sys
 import time
 
 import torch
@@ -115,6 +121,21 @@ def matmul_rate(n=2048) -> float:
     return 2 * n ** 3 / t
 
 
+def other_revision_update(root: str, B, K, h):
+    """The fused (a) step as the checkout at ``root`` builds it: its modules imported on their own,
+    then this revision's put back."""
+    ours = lambda name: name.split(".")[0] in ("bench", "envs", "rlops", "trainers")
+    saved = {name: sys.modules.pop(name) for name in list(sys.modules) if ours(name)}
+    sys.path.insert(0, root)
+    try:
+        return importlib.import_module("bench.update_throughput").multi_operator_update(B, K, h, fused=True)
+    finally:
+        sys.path.remove(root)
+        for name in [name for name in sys.modules if ours(name)]:
+            del sys.modules[name]
+        sys.modules.update(saved)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--batch", type=int, default=256)
@@ -122,12 +143,17 @@ def main():
     ap.add_argument("--operators", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--against", default=None, help="a checkout of another revision to time in turn with this one")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
     a, a_fused, a_norm = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
                                             multi_operator_update(B, K, h, fused=True, layer_norm=True)], args.repeats)
+    if args.against:
+        ours, theirs = timed_alternating([multi_operator_update(B, K, h, fused=True),
+                                          other_revision_update(args.against, B, K, h)], args.repeats)
+        print(f"fused (a): this revision {ours * 1e3:.1f} ms, {args.against} {theirs * 1e3:.1f} ms")
     naive = [sac_update(B, h) for _ in range(K)]
     b, = timed_alternating([lambda: [s() for s in naive]], max(3, args.repeats // K))
     c, = timed_alternating([sac_update(B, h)], args.repeats)
@@ -141,7 +167,8 @@ def main():
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
-    print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}")
+    print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}"
+          + (f" ratio_vs_against={ours / theirs:.2f}" if args.against else ""))
 
 
 if __name__ == "__main__":
