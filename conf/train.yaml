@@ -35,8 +35,9 @@ learner:
   max_nonfinite: 100    # non-finite updates in a row that stop the run (each one is skipped and counted)
 
 collector:
-  kind: single          # single | multisync (env processes) | ray (Ray actors, one machine or a cluster)
-  workers: 2            # multisync and ray
+  kind: single          # single | multisync (env processes) | async (env processes stepping while the learner
+                        # updates: on 2 cores, workers=1 learner.threads=1) | ray (Ray actors, one machine or a cluster)
+  workers: 2            # multisync, async and ray
   ray_init:             # ray only: arguments of ray.init (null: Ray's default)
     address: null       # auto: join a running cluster; null: start one on this machine
     num_cpus: null

@@ -161,6 +161,16 @@ def test_ray_collector_trains_locally(tmp_path):
     assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["frames"] == 300
 
 
+def test_async_collector_steps_while_the_learner_updates(tmp_path):
+    run_dir = tmp_path / "async"
+    out = subprocess.run(train_cmd(run_dir, "collector.kind=async", "collector.workers=1", "learner.threads=1",
+                                   "collector.frames=300", "eval.every_frames=100000"),
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    assert state["frames"] == 300 and state["updates"] == 50       # the batches ending at 200 and 300 x 100 x 0.25
+
+
 def test_unknown_algorithm_is_named(tmp_path):
     out = subprocess.run(train_cmd(tmp_path, "algo=dqn"), capture_output=True, text=True, timeout=300)
     assert out.returncode != 0 and "algo='dqn' is unknown; choose one of sacx, sac, bc, dagger" in out.stderr

@@ -4,8 +4,9 @@
     python -m trainers.train task=stack seed=0 resume=auto  # continue runs/stack-planner-sacx-s0 (skip if done)
     python -m trainers.train -m seed=0,1,2 resume=auto     # a sweep; the same command again finishes a crashed one
 
-One loop, CleanRL style: a TorchRL collector (one process, several, or Ray actors) runs the
-operator env (scheduler inside) with the scheduled operator's head acting; every frame goes into
+One loop, CleanRL style: a TorchRL collector (in this process, in env processes in step with the
+loop or stepping while it updates, or Ray actors) runs the operator env (scheduler inside) with
+the scheduled operator's head acting; every frame goes into
 a replay buffer holding all K operator rewards; after the random warm-up, ``learner.utd`` updates
 per frame; evaluation (chained with the planner and per operator, deterministic, fixed seeds) and
 checkpoints every N frames; wandb (offline by default) and CSV logs next to the resolved config,
@@ -31,7 +32,7 @@ from pathlib import Path
 import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env, planner_config
@@ -50,7 +51,7 @@ from rlops.modules import operator_policy
 from trainers.replay import open_replay, replay_state
 
 ALGOS = ("sacx", "sac", "bc", "dagger")
-COLLECTORS = ("single", "multisync", "ray")
+COLLECTORS = ("single", "multisync", "async", "ray")
 
 
 def env_factory(cfg, num_envs: int = 1, seed: int = 0, scheduler_cfg=None):
@@ -89,6 +90,8 @@ def make_collector(cfg, policy, frames: int, remaining: int):
                   init_random_frames=warmup)
     if C.kind == "multisync":
         return MultiSyncCollector(makes, policy, **kwargs)
+    if C.kind == "async":     # the envs step while the learner updates; the acting weights lag one batch
+        return MultiAsyncCollector(makes, policy, **kwargs)
     if C.kind == "ray":      # synchronous: each batch holds one rollout of every Ray collector
         try:
             import ray  # noqa: F401
