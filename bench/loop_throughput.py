@@ -21,14 +21,15 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning_chained import RECIPE  # noqa: E402
+from learning_chained import EPISODE_STEPS, RECIPE  # noqa: E402
 
 DEMOS, WARMUP = 1000, 1000
 
 
 def job(overrides: list[str], frames: int, run_dir: Path) -> float:
     """Median frames/s of the job's batches after the warm-up."""
-    cmd = [sys.executable, "-m", "trainers.train", *RECIPE, "task=stack", "task.episode_steps=180",
+    cmd = [sys.executable, "-m", "trainers.train", *RECIPE, "task=stack",
+           f"task.episode_steps={EPISODE_STEPS['stack']}",
            f"demos.frames={DEMOS}", f"collector.warmup_frames={WARMUP}", f"collector.frames={frames}",
            "eval.every_frames=1000000", "checkpoint.every_frames=1000000", *overrides, f"hydra.run.dir={run_dir}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)

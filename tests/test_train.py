@@ -152,23 +152,32 @@ def test_learned_scheduler_run_keeps_its_table_in_the_checkpoint(tmp_path):
     assert refused.returncode != 0 and "needs collector.kind=single" in refused.stderr
 
 
-def test_ray_collector_trains_locally(tmp_path):
-    run_dir = tmp_path / "ray"
-    out = subprocess.run(train_cmd(run_dir, "collector.kind=ray", "collector.workers=1", "collector.frames=300",
-                                   "eval.every_frames=100000", "collector.ray_init.num_cpus=2"),
-                         capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["frames"] == 300
-
-
-def test_async_collector_steps_while_the_learner_updates(tmp_path):
-    run_dir = tmp_path / "async"
-    out = subprocess.run(train_cmd(run_dir, "collector.kind=async", "collector.workers=1", "learner.threads=1",
-                                   "collector.frames=300", "eval.every_frames=100000"),
+@pytest.mark.parametrize("kind, overrides", [("ray", ["collector.ray_init.num_cpus=2"]),
+                                             ("async", ["learner.threads=1"])])
+def test_a_distributed_collector_trains_and_checkpoints(tmp_path, kind, overrides):
+    run_dir = tmp_path / kind
+    out = subprocess.run(train_cmd(run_dir, f"collector.kind={kind}", "collector.workers=1", "collector.frames=300",
+                                   "eval.every_frames=100000", *overrides),
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
     assert state["frames"] == 300 and state["updates"] == 50       # the batches ending at 200 and 300 x 100 x 0.25
+
+
+@pytest.mark.parametrize("kind, cls", [("single", "Collector"), ("multisync", "MultiSyncCollector"),
+                                       ("async", "MultiAsyncCollector")])
+def test_each_collector_kind_builds_its_torchrl_collector(kind, cls):
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.train import make_collector
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=[f"collector.kind={kind}", "collector.workers=1",
+                                          "collector.frames_per_batch=4", "collector.warmup_frames=0"])
+    collector = make_collector(cfg, None, 0, 4)
+    try:
+        assert type(collector).__name__ == cls
+    finally:
+        collector.shutdown()
 
 
 def test_unknown_algorithm_is_named(tmp_path):
