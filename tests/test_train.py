@@ -154,7 +154,7 @@ def test_learned_scheduler_run_keeps_its_table_in_the_checkpoint(tmp_path):
 
 @pytest.mark.parametrize("kind, overrides", [("ray", ["collector.ray_init.num_cpus=2"]),
                                              ("async", ["learner.threads=1"])])
-def test_a_distributed_collector_trains_and_checkpoints(tmp_path, kind, overrides):
+def test_a_multiprocess_collector_trains_and_checkpoints(tmp_path, kind, overrides):
     run_dir = tmp_path / kind
     out = subprocess.run(train_cmd(run_dir, f"collector.kind={kind}", "collector.workers=1", "collector.frames=300",
                                    "eval.every_frames=100000", *overrides),
