@@ -116,11 +116,13 @@ class MultiOperatorSACLoss(LossModule):
 
 
 class OperatorBCLoss(LossModule):
-    """Behaviour cloning per operator: each head maximises the likelihood of the demonstrated
-    actions of the transitions its operator was scheduled for (one batched pass over all heads,
-    then the scheduled head's log-likelihood gathered per transition). Demonstrated actions are
-    pulled inside (-1, 1) by ``margin`` so the tanh-Gaussian log-likelihood stays finite at the
-    gripper's +-1 commands."""
+    """Behaviour cloning per operator, on the transitions each operator was scheduled for (one
+    batched pass over all heads, then the scheduled head gathered per transition): the head's
+    deterministic action (tanh of its mean) is regressed onto the demonstrated action, and its scale
+    maximises the tanh-Gaussian likelihood around that mean held fixed. Likelihood alone let a DAgger
+    stack head settle on a wide scale and a mean near 0 where 87 % of its labels were full speed down
+    (bench/RESULTS.md, finding 8). Demonstrated actions are pulled inside (-1, 1) by ``margin`` so the
+    likelihood stays finite at the gripper's +-1 commands."""
 
     @dataclass
     class _AcceptedKeys:
@@ -150,9 +152,12 @@ class OperatorBCLoss(LossModule):
         K = self.actor.num_operators
         op = td[keys.operator].reshape(-1).clamp(max=K - 1)
         rows = torch.arange(op.shape[0], device=op.device)
-        target = td[keys.action].clamp(-1 + self.margin, 1 - self.margin)
-        log_prob = TanhNormal(loc[rows, op], scale[rows, op], low=-1.0, high=1.0).log_prob(target)   # [B]
+        loc, scale, target = loc[rows, op], scale[rows, op], td[keys.action]
+        regression = (torch.tanh(loc) - target).pow(2).sum(-1)                                      # [B]
+        spread = -TanhNormal(loc.detach(), scale, low=-1.0, high=1.0).log_prob(
+            target.clamp(-1 + self.margin, 1 - self.margin))                                         # [B]
         counts = torch.bincount(op, minlength=K).float()
-        per_operator = torch.zeros(K, device=op.device).index_add(0, op, -log_prob.detach()) / counts.clamp(min=1)
-        return TensorDict({"loss_actor": -log_prob.mean(),
-                           "per_operator": {"loss_actor": per_operator, "samples": counts}}, batch_size=[])
+        per_op = lambda x: torch.zeros(K, device=op.device).index_add(0, op, x.detach()) / counts.clamp(min=1)
+        return TensorDict({"loss_actor": regression.mean(), "loss_scale": spread.mean(),
+                           "per_operator": {"loss_actor": per_op(regression), "loss_scale": per_op(spread),
+                                            "samples": counts}}, batch_size=[])

@@ -271,3 +271,23 @@ def test_a_layer_norm_critic_normalises_its_layers_and_its_actor_term_moves_the_
     loss(batch())["loss_actor"].backward()
     assert all(p.grad is None for p in critic.parameters())           # the norms' weights are detached too
     assert actor.head1.weight.grad.abs().sum() > 0
+
+
+def test_behaviour_cloning_pulls_the_mean_to_the_labels_however_wide_the_head():
+    """Finding 8: by likelihood alone a head that has grown a wide scale barely feels where its
+    mean is (a DAgger stack head sat at mean 0, scale 3.4, where 87 % of its labels were -1); the
+    mean is regressed onto the labels, so its pull is the same at any scale."""
+    from rlops.objectives import OperatorBCLoss
+    data = batch()
+    data["operator"] = (torch.arange(B) % K).unsqueeze(-1)
+    data["action"] = data["action"].clamp(-0.9, 0.9)
+    pulls = []
+    for scale_bias in (-2.0, 4.0):                  # scale about 0.1, then about 4
+        torch.manual_seed(0)
+        actor = MultiHeadActor(D, A, K, hidden=H)
+        with torch.no_grad():
+            actor.head2.bias[..., A:] = scale_bias
+        out = OperatorBCLoss(actor)(data)
+        sum(v for k, v in out.items() if k.startswith("loss_")).backward()      # as the learner steps
+        pulls.append(actor.head2.bias.grad[..., :A].clone())
+    assert pulls[0].abs().max() > 0 and torch.allclose(pulls[0], pulls[1]), (pulls[0], pulls[1])
