@@ -132,8 +132,10 @@ def test_behaviour_cloning_learns_the_scripted_operators(tmp_path):
                                    "eval.every_frames=400"), capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     rows = metrics(run_dir)
-    nll = [v for _, m, v in rows if m == "loss/loss_actor"]
-    assert len(nll) == 4 and nll[-1] < nll[0] - 1.0              # the demonstrations' likelihood rises
+    error = [v for _, m, v in rows if m == "loss/loss_actor"]    # the heads' actions against the labels
+    nll = [v for _, m, v in rows if m == "loss/loss_scale"]
+    assert len(error) == 4 and error[-1] < 0.8 * error[0], error
+    assert len(nll) == 4 and nll[-1] < nll[0] - 1.0, nll         # the labels' likelihood rises
     ran = {m.split("/")[1] for _, m, v in rows if m.startswith("samples/") and v > 0}
     assert {"reach", "close", "lift"} <= ran                      # heads learn from their own operator's frames
     state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
