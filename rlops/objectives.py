@@ -120,7 +120,7 @@ class OperatorBCLoss(LossModule):
     batched pass over all heads, then the scheduled head gathered per transition): the head's
     deterministic action (tanh of its mean) is regressed onto the demonstrated action, and its scale
     maximises the tanh-Gaussian likelihood around that mean held fixed. Likelihood alone let a DAgger
-    stack head settle on a wide scale and a mean near 0 where 87 % of its labels were full speed down
+    stack head settle on a wide scale and a mean near 0 where 79 % of its labels were full speed down
     (bench/RESULTS.md, finding 8). Demonstrated actions are pulled inside (-1, 1) by ``margin`` so the
     likelihood stays finite at the gripper's +-1 commands."""
 

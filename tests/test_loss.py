@@ -275,7 +275,7 @@ def test_a_layer_norm_critic_normalises_its_layers_and_its_actor_term_moves_the_
 
 def test_behaviour_cloning_pulls_the_mean_to_the_labels_however_wide_the_head():
     """Finding 8: by likelihood alone a head that has grown a wide scale barely feels where its
-    mean is (a DAgger stack head sat at mean 0, scale 3.4, where 87 % of its labels were -1); the
+    mean is (a DAgger stack head sat at mean 0, scale 3.4, where 79 % of its labels were -1); the
     mean is regressed onto the labels, so its pull is the same at any scale."""
     from rlops.objectives import OperatorBCLoss
     data = batch()
