@@ -4,7 +4,7 @@ overrides, one job after the other (alone: nothing else should share the cores).
     python bench/loop_throughput.py "collector.kind=async collector.workers=1 learner.threads=1"
     python bench/loop_throughput.py --rounds 2 "learner.critic_layer_norm=true"
 
-Each job: the recipe of ``bench/learning_chained.py`` with 1 k demonstrations, 1 k random frames,
+Each job: the demo-guided STACK recipe (``experiment=stack_demos``) with 1 k demonstrations, 1 k random frames,
 then 4 k frames at one update per frame (``--frames``). A job's speed is the median frames/s of
 its batches after the warm-up (``frames_per_s`` in its ``metrics.csv``); the jobs alternate
 baseline, variant, ... for ``--rounds``. Last line: ``fps_ratio=<variant / baseline>`` (medians over
@@ -20,17 +20,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning_chained import EPISODE_STEPS, RECIPE  # noqa: E402
-
 DEMOS, WARMUP = 1000, 1000
 
 
 def job(overrides: list[str], frames: int, run_dir: Path) -> float:
     """Median frames/s of the job's batches after the warm-up."""
-    cmd = [sys.executable, "-m", "trainers.train", *RECIPE, "task=stack",
-           f"task.episode_steps={EPISODE_STEPS['stack']}",
-           f"demos.frames={DEMOS}", f"collector.warmup_frames={WARMUP}", f"collector.frames={frames}",
+    cmd = [sys.executable, "-m", "trainers.train", "experiment=stack_demos", f"demos.frames={DEMOS}",
+           f"collector.warmup_frames={WARMUP}", f"collector.frames={frames}",
            "eval.every_frames=1000000", "checkpoint.every_frames=1000000", *overrides, f"hydra.run.dir={run_dir}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     with (run_dir / "metrics.csv").open() as f:

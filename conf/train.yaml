@@ -6,6 +6,7 @@ defaults:
   - operators: paper
   - demos: none          # demos=scripted: demonstration-guided SAC-X (trainers/demos.py)
   - _self_
+  - experiment: null   # a whole recipe: experiment=stack_rl | stack_demos | insert_demos (conf/experiment/)
 
 algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task
                         # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations);
@@ -73,5 +74,5 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [task, scheduler, algo, seed, resume, run_name, logging.wandb_mode, learner.threads,
+        exclude_keys: [experiment, task, scheduler, algo, seed, resume, run_name, logging.wandb_mode, learner.threads,
                        learner.device]

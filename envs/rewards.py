@@ -46,8 +46,15 @@ TABLE_III = {
 #   likewise scores about 3.5 holding the cube at the slot and 1.0 seated and released.
 RLOPS = {**TABLE_III, "reach": ("e1_open", "e4"),
          "stack": (*TABLE_III["stack"], "e11"), "insert": (*TABLE_III["insert"], "e11")}
-REWARDS = {"rlops": RLOPS, "paper": TABLE_III}
-ELEMENTS = ("e1_open", "e1_close", "e1_release", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10", "e11",
+# ``env.rewards=rlops_let_go``: rlops, with stack's gripper term scoring only the letting go of a
+# placed cube (e1_let_go), not the holding of one elsewhere. Under e1_release a held cube that
+# touches down on its base loses the +1 closing earned: on scripted STACK episodes the stack reward
+# was 7.22 per step held over the goal, 6.20 placed and still held, 10.70 released on the base
+# (bench/stack_diagnosis.py), so a head lowering the cube while it holds it meets a step down of 1
+# per step just before the +5 of e11; releasing in the air costs the same 1 until the cube lands.
+RLOPS_LET_GO = {**RLOPS, "stack": tuple("e1_let_go" if e == "e1_release" else e for e in RLOPS["stack"])}
+REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": RLOPS_LET_GO}
+ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10", "e11",
             "penalties", "knocked_extra")
 
 
@@ -100,7 +107,7 @@ class CubeRewards:
         opens, closes = grip > 0, grip < 0
         fingers = s["finger_open"]
         elements = torch.stack([
-            opens.float(), closes.float(), (opens == placed).float(),                  # e1 (3 uses)
+            opens.float(), closes.float(), (opens == placed).float(), (opens & placed).float(),   # e1 (4 uses)
             -0.1 * a_norm,                                                              # e2
             SPARSE * (d_ee < NEAR_BLOCK).float(),                                       # e3
             1 - torch.tanh(10 * d_ee),                                                  # e4

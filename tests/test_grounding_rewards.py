@@ -189,5 +189,21 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     touching = placed.clone()                            # a finger still on it: not the task's on_top
     touching["state", "contact_cube_finger"][0, 0, 0] = True
     assert not CubeRewards(task, 2)(touching, touching)[1][0, k]
+
+    # touching down while still holding: rlops' e1 scores it 1 below hovering still, rlops_let_go not
+    still = hover.clone()
+    still["state", "cube_linvel"][0, 0] = 0.0
+    still["action"] = torch.tensor([[0.0, 0.0, 0.0, -1.0]])
+    held_on_base = still.clone()
+    held_on_base["state", "cube_pos"][0, 0] = base + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    held_on_base["state", "tcp_pos"][0] = held_on_base["state", "cube_pos"][0, 0]
+    held_on_base["state", "contact_cube_cube"][0, 0, 1] = held_on_base["state", "contact_cube_cube"][0, 1, 0] = True
+    held_on_base["state", "contact_cube_tray"][0, 0] = False
+    letting_go = held_on_base.clone()
+    letting_go["action"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
+    score = lambda fn, td: fn(td, td)[0][0, k].item()
+    rlops, let_go = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_let_go")
+    assert score(rlops, held_on_base) < score(rlops, still) - 0.8
+    assert score(let_go, still) < score(let_go, held_on_base) < score(let_go, letting_go) - 0.9
     with pytest.raises(ValueError, match="env.rewards='table4' is unknown"):
         CubeRewards(task, 2, "table4")

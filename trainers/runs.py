@@ -1,6 +1,7 @@
 """Where a run lives, and whether to start, continue or skip it.
 
-A run is named by what it is, ``<task>-<scheduler>-<algo>-s<seed>`` (``run_name``) then the
+A run is named by what it is, ``<task>-<scheduler>-<algo>-s<seed>`` (``run_name``; an experiment
+names its runs ``<experiment>-<scheduler>-<algo>-s<seed>``) then the
 command's other overrides (Hydra's ``override_dirname``, cut and hashed past 100 characters), and lives in ``runs/<name>``, for a
 single run and a sweep's job alike; wandb shows the same name. ``resume`` says what to do there:
 
@@ -51,7 +52,7 @@ def overrides() -> list[str]:
     """The command's task overrides (wandb tags), those the run name already says left out."""
     if not HydraConfig.initialized():
         return []
-    named = ("task", "scheduler", "algo", "seed", "resume")
+    named = ("experiment", "task", "scheduler", "algo", "seed", "resume")
     return [o for o in HydraConfig.get().overrides.task if o.split("=", 1)[0].lstrip("+~") not in named]
 
 

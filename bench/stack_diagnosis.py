@@ -1,0 +1,134 @@
+"""Why a stack head does not stack: its segments in training-like episodes, phase by phase.
+
+    python bench/stack_diagnosis.py checkpoint=runs/<run> episodes=20 seed=7000      # the learned heads, stochastic
+    python bench/stack_diagnosis.py checkpoint=runs/<run> episodes=20 deterministic=true
+    python bench/stack_diagnosis.py checkpoint=runs/<run> policy=scripted            # the scripted operators
+    python bench/stack_diagnosis.py checkpoint=runs/<run> policy=scripted rewards=paper   # scored by another table
+
+Runs the run's own training env (task, episode length, scheduler, rewards) for ``episodes``
+episodes with the learned heads acting as in training (or the scripted operators), and reads every
+step the stack operator runs. Per stack segment: where the bound cube starts and how close it gets
+to its rest point on the base (xy error; height above the rest point while within ``ON_TOP_XY``),
+whether it is ever *placed* (touching the base, off the tray), ever released over the goal, and
+stacked (the operator's success). Per phase of a step (carry, over the goal held, placed held,
+released, dropped elsewhere): steps, mean stack reward and the gripper command, which shows where
+the reward's optimum lies along the way. With a checkpoint, the stack critic's Q at each
+segment's first step against the discounted return the segment actually collected (a lower
+bound: it ignores what follows the segment). Last line: ``stacked=<segments stacked>/<segments>``.
+"""
+from __future__ import annotations
+
+import sys
+from collections import defaultdict
+
+import torch
+from omegaconf import OmegaConf
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from envs import constants as C
+from envs.factory import make_env
+from envs.grounding import CubeBinding, rest_point
+from envs.scripted import ScriptedOperators
+from rlops.modules import operator_policy
+from trainers import checkpoint as ckpt
+from trainers.learner import Learner
+
+PHASES = ("carry", "over_goal_held", "placed_held", "released_on_base", "dropped_elsewhere")
+
+
+def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool]:
+    """The step's phase for the bound cube ``blk`` and base cube ``tgt``, its xy error and height
+    above the rest point (m), and whether it is placed (touching the base, not the tray)."""
+    cube = s["cube_pos"][0, blk]
+    goal = rest_point(s, torch.tensor([tgt]))[0]
+    xy, dz = float((cube - goal)[:2].norm()), float(cube[2] - goal[2])
+    held = bool(s["contact_cube_finger"][0, blk].any())
+    placed = bool(s["contact_cube_cube"][0, blk, tgt]) and not bool(s["contact_cube_tray"][0, blk])
+    if placed:
+        return ("placed_held" if held else "released_on_base"), xy, dz, placed
+    if not held:
+        return "dropped_elsewhere", xy, dz, placed
+    return ("over_goal_held" if xy < C.ON_TOP_XY else "carry"), xy, dz, placed
+
+
+def main():
+    args = OmegaConf.from_cli(sys.argv[1:])
+    state = ckpt.load(args.checkpoint)
+    cfg = OmegaConf.create(state["config"])
+    if args.get("rewards"):
+        cfg.env.rewards = args.rewards
+    episodes, seed = int(args.get("episodes", 20)), int(args.get("seed", 7000))
+    scripted = args.get("policy", "learned") == "scripted"
+    env, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=seed)
+    op = task.operators.index("stack")
+    binding = CubeBinding(task, env.base_env.num_cubes)
+    learner = Learner(OmegaConf.merge(cfg, {"learner": {"device": "cpu"}}), task,
+                      env.observation_spec["operator_obs"].shape[-1], env.action_spec.shape[-1])
+    learner.load_state_dict(state)
+    policy = ScriptedOperators(task, env.base_env.num_cubes) if scripted else operator_policy(learner.actor)
+    gamma = float(cfg.learner.gamma)
+    exploration = ExplorationType.DETERMINISTIC if args.get("deterministic", False) else ExplorationType.RANDOM
+    phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
+    segments, current = [], None
+    env.set_seed(seed)
+    with torch.no_grad(), set_exploration_type(exploration):
+        for _ in range(episodes):
+            td = env.reset()
+            for _ in range(env.base_env.episode_steps):
+                td = policy(td)
+                running = int(td["operator"][0]) == op
+                blk, tgt = (int(v[0]) for v in binding(td["binding"]))
+                if running and current is None:
+                    q = learner.loss.critic(td["operator_obs"], td["action"].unsqueeze(1).expand(-1, len(task.operators), -1))
+                    current = {"q0": float(q.min(0).values[0, op]), "ret": 0.0, "steps": 0, "min_xy": 1.0,
+                               "min_dz_over": None, "placed": False, "released_over": False, "stacked": False}
+                td = env.step(td)
+                if running:
+                    nxt = td["next"]
+                    phase, xy, dz, placed = phase_of(nxt["state"], blk, tgt)
+                    r = float(nxt["reward"][0, op])
+                    if current["steps"] == 0:
+                        current["start_xy"], current["start_dz"] = xy, dz
+                    current["ret"] += gamma ** current["steps"] * r
+                    current["steps"] += 1
+                    current["min_xy"] = min(current["min_xy"], xy)
+                    if xy < C.ON_TOP_XY:
+                        current["min_dz_over"] = dz if current["min_dz_over"] is None else min(current["min_dz_over"], dz)
+                    current["placed"] |= placed
+                    current["released_over"] |= phase == "released_on_base"
+                    current["stacked"] |= bool(nxt["operator_success"][0, op])
+                    phase_steps[phase] += 1
+                    phase_reward[phase] += r
+                    phase_grip[phase] += float(td["action"][0, 3])
+                done = bool(td["next", "done"][0])
+                ends = done or int(td["next", "operator"][0]) != op or int(td["next", "sched_steps"][0]) == 0
+                if current is not None and (not running or ends):
+                    segments.append(current)
+                    current = None
+                if done:
+                    break
+                td = env.step_mdp(td)
+    env.close()
+    print(f"policy={'scripted' if scripted else 'learned'} exploration={exploration.name} episodes={episodes} "
+          f"seed={seed} frames={state['frames']} rewards={cfg.env.rewards}")
+    print("phase               steps  mean_stack_reward  mean_grip_action")
+    for p in PHASES:
+        n = phase_steps[p]
+        if n:
+            print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {phase_grip[p] / n:+16.2f}")
+    for i, s in enumerate(segments):
+        over = "-" if s["min_dz_over"] is None else f"{1000 * s['min_dz_over']:6.1f}"
+        print(f"segment {i:3d} steps={s['steps']:3d} start_xy={1000 * s['start_xy']:6.1f}mm "
+              f"start_dz={1000 * s['start_dz']:6.1f}mm min_xy={1000 * s['min_xy']:6.1f}mm "
+              f"min_dz_over_goal={over}mm placed={int(s['placed'])} released_over={int(s['released_over'])} "
+              f"stacked={int(s['stacked'])} q0={s['q0']:6.2f} return={s['ret']:6.2f}")
+    n = max(len(segments), 1)
+    near = sum(s["min_xy"] < C.ON_TOP_XY for s in segments)
+    print(f"segments={len(segments)} mean_steps={sum(s['steps'] for s in segments) / n:.1f} "
+          f"reached_xy_2cm={near} placed={sum(s['placed'] for s in segments)} "
+          f"mean_q0={sum(s['q0'] for s in segments) / n:.2f} mean_return={sum(s['ret'] for s in segments) / n:.2f}")
+    print(f"stacked={sum(s['stacked'] for s in segments)}/{len(segments)}")
+
+
+if __name__ == "__main__":
+    main()
