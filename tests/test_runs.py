@@ -154,3 +154,33 @@ def test_the_learned_schedulers_table_survives_a_kill(tmp_path):
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["scheduler"]["episodes"] == 3   # 2 + 1, not 1
+
+
+def compose_train(*overrides):
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("train", overrides=list(overrides))
+
+
+def test_an_experiment_is_the_whole_recipe_and_overrides_go_on_top():
+    demos = compose_train("experiment=stack_demos", "seed=3")
+    assert demos.run_name == "stack_demos-planner-sacx-s3"
+    assert (demos.task.name, demos.task.episode_steps, demos.demos.frames, demos.collector.frames) == ("stack", 180, 20000, 150000)
+    swept = compose_train("experiment=stack_demos", "scheduler=weighted", "learner.lr=3e-4")
+    assert swept.run_name == "stack_demos-weighted-sacx-s0" and swept.learner.lr == 3e-4 and swept.demos.frames == 20000
+    assert compose_train("experiment=insert_demos").task.name == "insert"
+
+
+def test_the_rewards_alone_recipe_has_no_teacher_in_its_config():
+    cfg = compose_train("experiment=stack_rl")
+    assert cfg.algo == "sacx" and cfg.demos.frames == 0 and cfg.demos.ratio == 0 and cfg.demos.path is None
+    assert cfg.scheduler.name == "planner" and cfg.run_name == "stack_rl-planner-sacx-s0"
+
+
+def test_an_unknown_experiment_is_refused_with_the_known_ones():
+    out = subprocess.run([sys.executable, "-m", "trainers.train", "experiment=stak_rl", "--cfg", "job"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0
+    assert "Could not find 'experiment/stak_rl'" in out.stderr
+    assert all(name in out.stderr for name in ("stack_rl", "stack_demos", "insert_demos"))

@@ -1,0 +1,19 @@
+# @package _global_
+# STACK from operator rewards alone (issue 20): SAC-X over planning operators, the planner scheduling,
+# no scripted operator, no demonstration, no state from a solved episode (demos: none, algo: sacx);
+# sized for a 2-core CPU. The levers measured on the way: bench/RESULTS.md, "STACK from rewards alone".
+#   python -m trainers.train experiment=stack_rl seed=0
+defaults:
+  - override /task: stack
+  - override /scheduler: planner
+  - override /demos: none
+algo: sacx
+run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
+env:
+  rewards: rlops_let_go   # stack scores letting go of the placed cube, not holding it (envs/rewards.py)
+task:
+  episode_steps: 180      # training episodes; evaluation runs the task's own 360
+learner: {hidden: 128, batch_size: 256, lr: 1.0e-3, utd: 1.0}
+collector: {frames: 150000, warmup_frames: 5000, frames_per_batch: 500}
+eval: {every_frames: 25000, episodes: 10, operator_trials: 5}
+checkpoint: {every_frames: 10000}
