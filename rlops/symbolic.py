@@ -156,6 +156,13 @@ class SymbolicTask:
                 yield f, bound
 
         _declared_twice(dpath, dtext, r"\(:action\s+([^\s()]+)", "action", "rename or remove one of them")
+        for m in re.finditer(r"\(:action\s+([^\s()]+)\s+:parameters\s*\(([^)]*)\)", dtext):
+            names = re.findall(r"\?([^\s()]+)", m.group(2))     # the library keeps one of two alike
+            twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+            if twice is not None:
+                line = dtext.count("\n", 0, m.start(2)) + 1
+                raise PDDLError(f"{dpath}:{line}: action {m.group(1)!r} declares ?{twice} twice in its "
+                                ":parameters; give each parameter its own name")
         _declared_twice(dpath, _predicates_block(dtext), r"\(([^\s():?][^\s()]*)", "predicate",
                         "remove one of the declarations")
         if not d.actions:

@@ -155,6 +155,9 @@ def test_missing_file():
      r"d\.pddl:\d+: action 'open' uses \?h, which is neither"),
     (("(not (= ?b ?t)) (not (openGripper ?g))", "(not (= ?b ?u)) (not (openGripper ?g))"),
      r"action 'open' uses \?u"),
+    (("    :parameters (?g - gripper ?b - block)\n    :precondition (and (openGripper ?g) (graspable",
+      "    :parameters (?g - gripper ?b - block ?b - block)\n    :precondition (and (openGripper ?g) (graspable"),
+     r"d\.pddl:29: action 'close' declares \?b twice in its :parameters; give each parameter its own name"),
 ])
 def test_what_the_pddl_library_lets_through_is_named(tmp_path, edit, message):
     text = DOMAIN.read_text()

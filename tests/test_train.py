@@ -56,13 +56,25 @@ def test_the_replay_keeps_only_what_the_loss_reads(short_run):
                                                 ("next", "terminated")}
 
 
-def test_evaluate_prints_chained_success(short_run, tmp_path):
-    out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={short_run}", "episodes=1",
-                          "operator_trials=1", f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
-                         timeout=600)
+def evaluate_lines(checkpoint, tmp_path, *overrides) -> list[str]:
+    out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={checkpoint}", *overrides,
+                          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
-    last = out.stdout.strip().splitlines()[-1]
-    assert last.startswith("chained_success=") and 0.0 <= float(last.split("=")[1]) <= 1.0
+    return out.stdout.strip().splitlines()
+
+
+def test_evaluate_prints_chained_success_once_and_last(short_run, tmp_path):
+    """An untrained policy never stacks: its episodes end by time limit, which is not success."""
+    lines = evaluate_lines(short_run, tmp_path, "episodes=1", "operator_trials=1")
+    assert lines[-1] == "chained_success=0.000"
+    assert sum(line.startswith("chained_success=") for line in lines) == 1
+
+
+def test_the_committed_stack_policy_chains_its_known_episodes(tmp_path):
+    """bench/policies/stack.pt chained 49 of 50 episodes at evaluation seed 5000; its first 3 stack."""
+    policy = Path(__file__).parents[1] / "bench" / "policies" / "stack.pt"
+    lines = evaluate_lines(policy, tmp_path, "episodes=3", "operator_trials=0", "seed=5000")
+    assert lines[-1] == "chained_success=1.000"
 
 
 def test_evaluate_on_another_task_reuses_the_operators(short_run, tmp_path):

@@ -1,1 +1,1 @@
-"""rlops learners: networks, multi-operator SAC loss, collectors, train and evaluate entry points."""
+"""The experiment pipeline, run from a checkout: training loop, learner, replay, logs, run names, evaluation, export, demonstrations, DAgger labels."""

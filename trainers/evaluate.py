@@ -90,7 +90,8 @@ def main(cfg: DictConfig) -> float:
     trials = 0 if flat else cfg.operator_trials
     result = evaluate_policy(env, task, operator_policy(actor), cfg.episodes, trials, cfg.seed, frames)
     for k, v in result.items():
-        print(f"{k}={v:.3f}")
+        if k != "chained_success":        # the last line
+            print(f"{k}={v:.3f}")
     if frames:
         path = Path(HydraConfig.get().runtime.output_dir) / f"{task_cfg.name}_eval_episode0.mp4"
         imageio.mimsave(path, frames, fps=20)
