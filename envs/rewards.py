@@ -4,8 +4,8 @@
 the step's input tensordict (``action``, ``binding``) and its ``next`` tensordict (``state``) it
 returns every operator's reward and instantaneous success, ``[B, K]`` each, in ``operators``
 order. The binding names ``(gripper, block, thing)`` (``envs.grounding.CubeBinding``).
-Numbered helpers are the table's elements; shaping details follow the authors' code; e11 and the
-``rlops`` table are rlops' (see ``RLOPS``). Stack's and insert's success are the task's own tests
+Numbered helpers are the table's elements; shaping details follow the authors' code; e11, e12, the
+``rlops`` tables are rlops' (see ``RLOPS``). Stack's and insert's success are the task's own tests
 (``envs.tray.on_top``, ``seated``) for the bound cube and target.
 """
 from __future__ import annotations
@@ -23,6 +23,7 @@ MOVE_NEAR = 0.04        # e8: block velocity only counts with the EE this close 
 LIMIT_MARGIN = 0.005    # workspace penalty: within 5 mm of a face
 BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than this
 PLACED = 5.0            # e11: the cube rests where it goes, released (above any held state's total)
+PROGRESS = 30.0         # e12, per metre the cube came closer to its goal this step (0.3 at full speed)
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -46,16 +47,30 @@ TABLE_III = {
 #   likewise scores about 3.5 holding the cube at the slot and 1.0 seated and released.
 RLOPS = {**TABLE_III, "reach": ("e1_open", "e4"),
          "stack": (*TABLE_III["stack"], "e11"), "insert": (*TABLE_III["insert"], "e11")}
-# ``env.rewards=rlops_let_go``: rlops, with stack's gripper term scoring only the letting go of a
-# placed cube (e1_let_go), not the holding of one elsewhere. Under e1_release a held cube that
-# touches down on its base loses the +1 closing earned: on scripted STACK episodes the stack reward
-# was 7.22 per step held over the goal, 6.20 placed and still held, 10.70 released on the base
-# (bench/stack_diagnosis.py), so a head lowering the cube while it holds it meets a step down of 1
-# per step just before the +5 of e11; releasing in the air costs the same 1 until the cube lands.
-RLOPS_LET_GO = {**RLOPS, "stack": tuple("e1_let_go" if e == "e1_release" else e for e in RLOPS["stack"])}
-REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": RLOPS_LET_GO}
-ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10", "e11",
-            "penalties", "knocked_extra")
+
+
+def _let_go(table: dict) -> dict:
+    """Stack's gripper term scores only the letting go of a placed cube (e1_let_go), not the holding
+    of one elsewhere. Under e1_release a held cube that touches down on its base loses the +1 closing
+    earned: on scripted STACK episodes the stack reward was 7.22 per step held over the goal, 6.20
+    placed and still held, 10.70 released on the base (bench/stack_diagnosis.py), so a head lowering
+    the cube while it holds it meets a step down just before the +5 of e11."""
+    return {**table, "stack": tuple("e1_let_go" if e == "e1_release" else e for e in table["stack"])}
+
+
+def _progress(table: dict) -> dict:
+    """Stack and insert also score the step's progress of the cube toward its goal (e12). Their
+    dense goal term (e10, 1 - tanh(10 d)) is flat where their runs start, 10-24 cm from the goal:
+    0.02 per cm of approach at 15 cm, against up to 1.0 per step for carrying the cube fast in any
+    direction (e8); a learned stack head at 20 k frames carried its cube nowhere (bench/RESULTS.md)."""
+    return {**table, **{o: (*table[o], "e12") for o in ("stack", "insert")}}
+
+
+# Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
+REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_progress": _progress(RLOPS),
+           "rlops_let_go_progress": _progress(_let_go(RLOPS))}
+ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
+            "e11", "e12", "penalties", "knocked_extra")
 
 
 class CubeRewards:
@@ -89,8 +104,11 @@ class CubeRewards:
         h = cube[:, 2] - CUBE_HALF
         goal = rest_point(s, tgt)
         grip, a_xyz = a[:, 3], a[:, :3]
-        d_ee, speed, acc, d_goal, a_norm, tcp_speed = torch.stack(
-            [cube - s["tcp_pos"], linvel, acc_vec, cube - goal, a_xyz, s["tcp_vel"]], 1).norm(dim=-1).unbind(1)
+        before = td["state"]
+        before_to_goal = before["cube_pos"][rows, blk] - rest_point(before, tgt)
+        d_ee, speed, acc, d_goal, d_goal_before, a_norm, tcp_speed = torch.stack(
+            [cube - s["tcp_pos"], linvel, acc_vec, cube - goal, before_to_goal, a_xyz, s["tcp_vel"]], 1
+        ).norm(dim=-1).unbind(1)
 
         placed = (s["contact_cube_cube"][rows, blk, base_idx] & onto_cube
                   & (cube[:, 2] - goal[:, 2] + 2 * CUBE_HALF > C.ON_TOP_DZ) & ~s["contact_cube_tray"][rows, blk])
@@ -118,6 +136,7 @@ class CubeRewards:
             -0.1 * acc.clamp(max=SPARSE),                                               # e9
             (1 - torch.tanh(10 * d_goal)) * has_tgt.float(),                            # e10
             PLACED * (stacked | seated).float(),                                        # e11
+            PROGRESS * (d_goal_before - d_goal) * has_tgt.float(),                      # e12
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
         ], -1)

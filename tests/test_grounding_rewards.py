@@ -207,3 +207,27 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     assert score(let_go, still) < score(let_go, held_on_base) < score(let_go, letting_go) - 0.9
     with pytest.raises(ValueError, match="env.rewards='table4' is unknown"):
         CubeRewards(task, 2, "table4")
+
+
+def test_progress_scores_the_cubes_approach_to_its_goal(make_operator_env):
+    """rlops_progress adds PROGRESS per metre the cube came closer to its goal in the step, for
+    stack and insert only; the other operators' rewards are unchanged."""
+    from envs.rewards import PROGRESS, CubeRewards
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    td["binding"], td["action"] = torch.tensor([[g, c0, c1]]), torch.tensor([[1.0, 0.0, 0.0, -1.0]])
+    goal = td["state", "cube_pos"][0, 1] + torch.tensor([0.0, 0.0, 2 * CUBE_HALF])
+    before = td.clone()
+    before["state", "cube_pos"][0, 0] = goal + torch.tensor([-0.10, 0.0, 0.02])
+    closer, farther = before.clone(), before.clone()
+    closer["state", "cube_pos"][0, 0] += torch.tensor([0.01, 0.0, 0.0])
+    farther["state", "cube_pos"][0, 0] -= torch.tensor([0.01, 0.0, 0.0])
+    plain, progress = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_progress")
+    k = [task.operators.index(o) for o in ("stack", "reach", "move")]
+    for nxt in (closer, farther):
+        step = nxt["state", "cube_pos"][0, 0] - before["state", "cube_pos"][0, 0]
+        gain = (before["state", "cube_pos"][0, 0] - goal).norm() - (nxt["state", "cube_pos"][0, 0] - goal).norm()
+        diff = progress(before, nxt)[0][0, k] - plain(before, nxt)[0][0, k]
+        assert torch.allclose(diff, torch.tensor([PROGRESS * gain, 0.0, 0.0]), atol=1e-4), (step, diff)
+    assert progress(before, closer)[0][0, k[0]] - progress(before, farther)[0][0, k[0]] > 0.5
