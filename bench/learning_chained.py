@@ -8,7 +8,7 @@ evaluate it with the planner on evaluation seeds no training env used, and recor
     python bench/learning_chained.py --skip-train --run-dir <run>    # evaluate a finished run again
 
 Without ``experiment=`` it runs ``<task>_demos`` (``task=stack`` by default). The run lives in
-``runs/bench_chained/<run_name>`` (``--run-dir`` to choose; an existing run is refused unless
+``runs/bench_chained/<name trainers.train gives it>`` (``--run-dir`` to choose; an existing run is refused unless
 ``resume=auto``). The final policy is evaluated with deterministic actions: chained with the
 planner over ``--episodes`` episodes of the task's own length (``conf/task/<task>.yaml``), and
 each operator alone (Algorithm 2) over ``--trials`` trials. A finished run's small files
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
+from omegaconf import OmegaConf, open_dict
 
 from envs.factory import CONF_DIR, make_env, planner_config
 from rlops.modules import operator_policy
@@ -65,8 +65,11 @@ def main():
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=experiment_overrides(args.overrides))
-    run_dir = Path(args.run_dir or f"runs/bench_chained/{cfg.run_name}")
+        cfg = compose("train", overrides=experiment_overrides(args.overrides), return_hydra_config=True)
+    name = Path(cfg.hydra.run.dir).name       # what trainers.train would name it: run_name + other overrides
+    with open_dict(cfg):
+        del cfg.hydra
+    run_dir = Path(args.run_dir or f"runs/bench_chained/{name}")
     if args.skip_train:
         cfg = OmegaConf.create(ckpt.load(run_dir)["config"])
         train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
