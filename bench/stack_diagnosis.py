@@ -11,8 +11,9 @@ step the stack operator runs. Per stack segment: where the bound cube starts and
 to its rest point on the base (xy error; height above the rest point while within ``ON_TOP_XY``),
 whether it is ever *placed* (touching the base, off the tray), ever released over the goal, and
 stacked (the operator's success). Per phase of a step (carry, over the goal held, placed held,
-released, dropped elsewhere): steps, mean stack reward and the gripper command, which shows where
-the reward's optimum lies along the way. With a checkpoint, the stack critic's Q at each
+released, dropped elsewhere): steps, mean stack reward, the gripper command, and how fast and how
+straight the xy command heads for the goal (its norm; its cosine with the goal's direction), which
+shows where the reward's optimum lies along the way and whether the head follows it. With a checkpoint, the stack critic's Q at each
 segment's first step against the discounted return the segment actually collected (a lower
 bound: it ignores what follows the segment). Last line: ``stacked=<segments stacked>/<segments>``.
 """
@@ -69,6 +70,7 @@ def main():
     gamma = float(cfg.learner.gamma)
     exploration = ExplorationType.DETERMINISTIC if args.get("deterministic", False) else ExplorationType.RANDOM
     phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
+    phase_speed, phase_cos = defaultdict(float), defaultdict(float)
     segments, current = [], None
     env.set_seed(seed)
     with torch.no_grad(), set_exploration_type(exploration):
@@ -78,6 +80,7 @@ def main():
                 td = policy(td)
                 running = int(td["operator"][0]) == op
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
+                to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]
                 if running and current is None:
                     q = learner.loss.critic(td["operator_obs"], td["action"].unsqueeze(1).expand(-1, len(task.operators), -1))
                     current = {"q0": float(q.min(0).values[0, op]), "ret": 0.0, "steps": 0, "min_xy": 1.0,
@@ -100,6 +103,9 @@ def main():
                     phase_steps[phase] += 1
                     phase_reward[phase] += r
                     phase_grip[phase] += float(td["action"][0, 3])
+                    a_xy, to_goal = td["action"][0, :2], -to_goal_xy
+                    phase_speed[phase] += float(a_xy.norm())
+                    phase_cos[phase] += float(torch.nn.functional.cosine_similarity(a_xy, to_goal, dim=0))
                 done = bool(td["next", "done"][0])
                 ends = done or int(td["next", "operator"][0]) != op or int(td["next", "sched_steps"][0]) == 0
                 if current is not None and (not running or ends):
@@ -111,11 +117,12 @@ def main():
     env.close()
     print(f"policy={'scripted' if scripted else 'learned'} exploration={exploration.name} episodes={episodes} "
           f"seed={seed} frames={state['frames']} rewards={cfg.env.rewards}")
-    print("phase               steps  mean_stack_reward  mean_grip_action")
+    print("phase               steps  mean_stack_reward  mean_grip_action  mean_|a_xy|  mean_cos(a_xy,to_goal)")
     for p in PHASES:
         n = phase_steps[p]
         if n:
-            print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {phase_grip[p] / n:+16.2f}")
+            print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {phase_grip[p] / n:+16.2f}  "
+                  f"{phase_speed[p] / n:11.2f}  {phase_cos[p] / n:+22.2f}")
     for i, s in enumerate(segments):
         over = "-" if s["min_dz_over"] is None else f"{1000 * s['min_dz_over']:6.1f}"
         print(f"segment {i:3d} steps={s['steps']:3d} start_xy={1000 * s['start_xy']:6.1f}mm "

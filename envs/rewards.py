@@ -23,7 +23,7 @@ MOVE_NEAR = 0.04        # e8: block velocity only counts with the EE this close 
 LIMIT_MARGIN = 0.005    # workspace penalty: within 5 mm of a face
 BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than this
 PLACED = 5.0            # e11: the cube rests where it goes, released (above any held state's total)
-PROGRESS = 30.0         # e12, per metre the cube came closer to its goal this step (0.3 at full speed)
+TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -58,17 +58,19 @@ def _let_go(table: dict) -> dict:
     return {**table, "stack": tuple("e1_let_go" if e == "e1_release" else e for e in table["stack"])}
 
 
-def _progress(table: dict) -> dict:
-    """Stack and insert also score the step's progress of the cube toward its goal (e12). Their
-    dense goal term (e10, 1 - tanh(10 d)) is flat where their runs start, 10-24 cm from the goal:
-    0.02 per cm of approach at 15 cm, against up to 1.0 per step for carrying the cube fast in any
-    direction (e8); a learned stack head at 20 k frames carried its cube nowhere (bench/RESULTS.md)."""
-    return {**table, **{o: (*table[o], "e12") for o in ("stack", "insert")}}
+def _toward(table: dict) -> dict:
+    """Stack scores the cube's speed toward its goal (e12) instead of its speed in any direction
+    (e8), at e8's scale; insert scores it too. A learned stack head (40 k frames) carried its cube
+    at full speed (|a_xy| 1.14) but in no particular direction (cosine 0.13 with the goal's, the
+    scripted stack's 0.94): e8 paid up to 1.0 per step for speed alone, while e10, 1 - tanh(10 d),
+    is flat where stack's runs start, 10-24 cm from the goal (bench/RESULTS.md)."""
+    return {**table, "stack": tuple("e12" if e == "e8" else e for e in table["stack"]),
+            "insert": (*table["insert"], "e12")}
 
 
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
-REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_progress": _progress(RLOPS),
-           "rlops_let_go_progress": _progress(_let_go(RLOPS))}
+REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
+           "rlops_let_go_toward": _toward(_let_go(RLOPS))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
             "e11", "e12", "penalties", "knocked_extra")
 
@@ -136,7 +138,7 @@ class CubeRewards:
             -0.1 * acc.clamp(max=SPARSE),                                               # e9
             (1 - torch.tanh(10 * d_goal)) * has_tgt.float(),                            # e10
             PLACED * (stacked | seated).float(),                                        # e11
-            PROGRESS * (d_goal_before - d_goal) * has_tgt.float(),                      # e12
+            TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
         ], -1)

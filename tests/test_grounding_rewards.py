@@ -209,10 +209,10 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
         CubeRewards(task, 2, "table4")
 
 
-def test_progress_scores_the_cubes_approach_to_its_goal(make_operator_env):
-    """rlops_progress adds PROGRESS per metre the cube came closer to its goal in the step, for
-    stack and insert only; the other operators' rewards are unchanged."""
-    from envs.rewards import PROGRESS, CubeRewards
+def test_toward_scores_the_cubes_approach_to_its_goal_not_its_speed(make_operator_env):
+    """rlops_toward: stack scores TOWARD per metre its cube came closer to its goal in the step
+    (e12) instead of e8's speed in any direction; insert adds e12; the other operators are unchanged."""
+    from envs.rewards import TOWARD, CubeRewards
     env, task = make_operator_env("stack")
     td = env.reset()
     g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
@@ -220,14 +220,15 @@ def test_progress_scores_the_cubes_approach_to_its_goal(make_operator_env):
     goal = td["state", "cube_pos"][0, 1] + torch.tensor([0.0, 0.0, 2 * CUBE_HALF])
     before = td.clone()
     before["state", "cube_pos"][0, 0] = goal + torch.tensor([-0.10, 0.0, 0.02])
+    before["state", "tcp_pos"][0] = before["state", "cube_pos"][0, 0]
+    before["state", "cube_linvel"][0, 0] = torch.tensor([0.2, 0.0, 0.0])        # e8: 5 x 0.2 m/s
     closer, farther = before.clone(), before.clone()
     closer["state", "cube_pos"][0, 0] += torch.tensor([0.01, 0.0, 0.0])
     farther["state", "cube_pos"][0, 0] -= torch.tensor([0.01, 0.0, 0.0])
-    plain, progress = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_progress")
+    plain, toward = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_toward")
     k = [task.operators.index(o) for o in ("stack", "reach", "move")]
     for nxt in (closer, farther):
-        step = nxt["state", "cube_pos"][0, 0] - before["state", "cube_pos"][0, 0]
         gain = (before["state", "cube_pos"][0, 0] - goal).norm() - (nxt["state", "cube_pos"][0, 0] - goal).norm()
-        diff = progress(before, nxt)[0][0, k] - plain(before, nxt)[0][0, k]
-        assert torch.allclose(diff, torch.tensor([PROGRESS * gain, 0.0, 0.0]), atol=1e-4), (step, diff)
-    assert progress(before, closer)[0][0, k[0]] - progress(before, farther)[0][0, k[0]] > 0.5
+        diff = toward(before, nxt)[0][0, k] - plain(before, nxt)[0][0, k]
+        assert torch.allclose(diff, torch.tensor([TOWARD * gain - 1.0, 0.0, 0.0]), atol=1e-4), diff
+    assert toward(before, closer)[0][0, k[0]] - toward(before, farther)[0][0, k[0]] > 1.5

@@ -10,7 +10,7 @@ defaults:
 algo: sacx
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
 env:
-  rewards: rlops_let_go   # stack scores letting go of the placed cube, not holding it (envs/rewards.py)
+  rewards: rlops_let_go_toward   # stack scores letting go of the placed cube and its speed toward the goal (envs/rewards.py)
 task:
   episode_steps: 180      # training episodes; evaluation runs the task's own 360
 learner: {hidden: 128, batch_size: 256, lr: 1.0e-3, utd: 1.0}
