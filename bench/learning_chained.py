@@ -14,7 +14,8 @@ planner over ``--episodes`` episodes of the task's own length (``conf/task/<task
 each operator alone (Algorithm 2) over ``--trials`` trials. A finished run's small files
 (``config.yaml``, ``run.txt``, ``metrics.csv``) and its final evaluation (``evaluation.txt``) are
 copied to ``bench/runs/<run dir name>/`` (``--no-record`` to skip), so curves and tables redraw
-after ``runs/`` is gone. Last line: ``chained_success=<x> frames=<n> train_s=<s>``.
+after ``runs/`` is gone; so is a run stopped early and evaluated with ``--skip-train``, its
+evaluation saying where it stopped. Last line: ``chained_success=<x> frames=<n> train_s=<s>``.
 """
 from __future__ import annotations
 
@@ -89,7 +90,9 @@ def main():
              f"config: algo={cfg.algo} demos={dict(cfg.demos)} learner={dict(cfg.learner)} collector={dict(cfg.collector)}",
              *(f"{k}={v:.3f}" for k, v in result.items() if k != "chained_success"),
              f"chained_success={result['chained_success']:.3f} frames={state['frames']} train_s={train_s:.0f}"]
-    if not args.no_record and state["frames"] >= cfg.collector.frames:
+    if state["frames"] < cfg.collector.frames:
+        lines.insert(-1, f"stopped at frames={state['frames']} of collector.frames={cfg.collector.frames}")
+    if not args.no_record and (state["frames"] >= cfg.collector.frames or args.skip_train):
         lines.insert(-1, f"recorded={record(run_dir, lines)}")
     print("\n".join(lines))
 

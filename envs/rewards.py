@@ -68,10 +68,18 @@ def _toward(table: dict) -> dict:
             "insert": (*table["insert"], "e12")}
 
 
+def _graded_let_go(table: dict) -> dict:
+    """As ``_let_go``, but the letting go of a placed cube scores in proportion to the gripper command,
+    (a_g + 1) / 2 (e1_graded_let_go): a head that placed its cube and held it (gripper command -0.96,
+    83 steps in 5 episodes at 30 k frames) explored the command only a few hundredths around its mean,
+    so a score that steps at a_g = 0 never reached its critic."""
+    return {**table, "stack": tuple("e1_graded_let_go" if e == "e1_release" else e for e in table["stack"])}
+
+
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
-           "rlops_let_go_toward": _toward(_let_go(RLOPS))}
-ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
+           "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS))}
+ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
             "e11", "e12", "penalties", "knocked_extra")
 
 
@@ -127,7 +135,8 @@ class CubeRewards:
         opens, closes = grip > 0, grip < 0
         fingers = s["finger_open"]
         elements = torch.stack([
-            opens.float(), closes.float(), (opens == placed).float(), (opens & placed).float(),   # e1 (4 uses)
+            opens.float(), closes.float(), (opens == placed).float(), (opens & placed).float(),   # e1 (5 uses)
+            placed * (grip + 1) / 2,
             -0.1 * a_norm,                                                              # e2
             SPARSE * (d_ee < NEAR_BLOCK).float(),                                       # e3
             1 - torch.tanh(10 * d_ee),                                                  # e4

@@ -205,6 +205,12 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     rlops, let_go = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_let_go")
     assert score(rlops, held_on_base) < score(rlops, still) - 0.8
     assert score(let_go, still) < score(let_go, held_on_base) < score(let_go, letting_go) - 0.9
+    graded = CubeRewards(task, 2, "rlops_graded_let_go_toward")      # the same, in proportion to the command
+    easing = held_on_base.clone()
+    easing["action"] = torch.tensor([[0.0, 0.0, 0.0, -0.5]])
+    assert score(graded, easing) - score(graded, held_on_base) == pytest.approx(0.25, abs=1e-4)
+    assert score(graded, letting_go) - score(graded, held_on_base) == pytest.approx(1.0, abs=1e-4)
+    assert score(graded, still) == pytest.approx(score(let_go, still), abs=1e-4)
     with pytest.raises(ValueError, match="env.rewards='table4' is unknown"):
         CubeRewards(task, 2, "table4")
 
