@@ -23,6 +23,7 @@ MOVE_NEAR = 0.04        # e8: block velocity only counts with the EE this close 
 LIMIT_MARGIN = 0.005    # workspace penalty: within 5 mm of a face
 BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than this
 PLACED = 5.0            # e11: the cube rests where it goes, released (above any held state's total)
+DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, centred, lands on it if let go
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 
 
@@ -69,10 +70,12 @@ def _toward(table: dict) -> dict:
 
 
 def _graded_let_go(table: dict) -> dict:
-    """As ``_let_go``, but the letting go of a placed cube scores in proportion to the gripper command,
-    (a_g + 1) / 2 (e1_graded_let_go): a head that placed its cube and held it (gripper command -0.96,
-    83 steps in 5 episodes at 30 k frames) explored the command only a few hundredths around its mean,
-    so a score that steps at a_g = 0 never reached its critic."""
+    """As ``_let_go``, but the letting go scores in proportion to the gripper command, (a_g + 1) / 2,
+    wherever letting go stacks the cube: placed, or centred (``ABOVE_XY``) less than ``DROP_HEIGHT``
+    above its rest point (e1_graded_let_go). Learned stack heads at 50 k frames (let_go + toward)
+    carried the cube over the goal in 12 of 12 segments and held it 1-4 mm above its rest point,
+    closed (-0.97), exploring the command a few hundredths around its mean: a score that steps at
+    a_g = 0, and only on contact, never reached their critic (bench/RESULTS.md)."""
     return {**table, "stack": tuple("e1_graded_let_go" if e == "e1_release" else e for e in table["stack"])}
 
 
@@ -123,7 +126,9 @@ class CubeRewards:
         placed = (s["contact_cube_cube"][rows, blk, base_idx] & onto_cube
                   & (cube[:, 2] - goal[:, 2] + 2 * CUBE_HALF > C.ON_TOP_DZ) & ~s["contact_cube_tray"][rows, blk])
         released = ~s["contact_cube_finger"][rows, blk].any(-1)
-        stacked = placed & released & ((cube - goal)[:, :2].norm(dim=-1) < C.ON_TOP_XY)   # the task's on_top
+        goal_xy, goal_dz = (cube - goal)[:, :2].norm(dim=-1), cube[:, 2] - goal[:, 2]
+        stacked = placed & released & (goal_xy < C.ON_TOP_XY)                          # the task's on_top
+        drop_zone = placed | (onto_cube & (goal_xy < C.ABOVE_XY) & (goal_dz > 0) & (goal_dz < DROP_HEIGHT))
         slot_idx = (tgt - N).clamp(min=0, max=s["cube_seated"].shape[2] - 1)
         seated = s["cube_seated"][rows, blk, slot_idx] & (tgt >= N)                      # the task's seated
         at_lo = s["tcp_pos"] < self.lo.to(dev) + LIMIT_MARGIN
@@ -136,7 +141,7 @@ class CubeRewards:
         fingers = s["finger_open"]
         elements = torch.stack([
             opens.float(), closes.float(), (opens == placed).float(), (opens & placed).float(),   # e1 (5 uses)
-            placed * (grip + 1) / 2,
+            drop_zone * (grip + 1) / 2,
             -0.1 * a_norm,                                                              # e2
             SPARSE * (d_ee < NEAR_BLOCK).float(),                                       # e3
             1 - torch.tanh(10 * d_ee),                                                  # e4

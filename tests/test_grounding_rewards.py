@@ -211,6 +211,16 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     assert score(graded, easing) - score(graded, held_on_base) == pytest.approx(0.25, abs=1e-4)
     assert score(graded, letting_go) - score(graded, held_on_base) == pytest.approx(1.0, abs=1e-4)
     assert score(graded, still) == pytest.approx(score(let_go, still), abs=1e-4)
+    opening_over = still.clone()                     # 8 mm over its rest point, centred: it lands on the base
+    opening_over["action"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
+    assert score(graded, opening_over) - score(graded, still) == pytest.approx(1.0, abs=1e-4)
+    assert score(let_go, opening_over) == pytest.approx(score(let_go, still), abs=1e-4)
+    high = opening_over.clone()                      # 2 cm over it: let go there, it may not land square
+    high["state", "cube_pos"][0, 0, 2] += 0.012
+    high["state", "tcp_pos"][0] = high["state", "cube_pos"][0, 0]
+    closed_high = high.clone()
+    closed_high["action"] = still["action"]
+    assert score(graded, high) == pytest.approx(score(graded, closed_high), abs=1e-4)
     with pytest.raises(ValueError, match="env.rewards='table4' is unknown"):
         CubeRewards(task, 2, "table4")
 
