@@ -10,10 +10,10 @@ defaults:
 algo: sacx
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
 env:
-  rewards: rlops_let_go_toward   # stack scores letting go of the placed cube and its speed toward the goal (envs/rewards.py)
+  rewards: rlops_graded_let_go_toward   # stack scores its cube's speed toward the goal and letting go where it stacks (envs/rewards.py)
 task:
   episode_steps: 180      # training episodes; evaluation runs the task's own 360
 learner: {hidden: 128, batch_size: 256, lr: 1.0e-3, utd: 1.0}
-collector: {frames: 150000, warmup_frames: 5000, frames_per_batch: 500}
+collector: {frames: 100000, warmup_frames: 5000, frames_per_batch: 500}   # seed 0 at 80 k: chained 0.35, stack alone 0.40
 eval: {every_frames: 25000, episodes: 10, operator_trials: 5}
 checkpoint: {every_frames: 10000}
