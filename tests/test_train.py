@@ -229,15 +229,15 @@ def test_every_collector_worker_starts_from_its_own_seed():
     assert torch.allclose(first, again)                            # and are reproducible
 
 
-def test_a_run_may_resume_with_other_threads_or_device_but_no_other_change():
+def test_a_run_may_resume_with_other_threads_device_or_frames_but_no_other_change():
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         saved = ckpt.comparable(compose("train", overrides=["learner.threads=1", "resume=auto"]))
-        alone = compose("train", overrides=["learner.threads=2", "learner.device=cpu"])
+        alone = compose("train", overrides=["learner.threads=2", "learner.device=cpu", "collector.frames=900000"])
         other = compose("train", overrides=["learner.threads=1", "learner.lr=1e-3"])
-    assert ckpt.config_diff(ckpt.comparable(alone), ckpt.comparable(saved)) == []
-    assert ckpt.config_diff(ckpt.comparable(other), ckpt.comparable(saved)) == ["learner.lr: checkpoint 0.0003, now 0.001"]
+    assert ckpt.resume_diff(alone, saved) == []
+    assert ckpt.resume_diff(other, saved) == ["learner.lr: checkpoint 0.0003, now 0.001"]
 
 
 def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(tmp_path, monkeypatch):

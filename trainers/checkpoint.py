@@ -37,6 +37,7 @@ def set_rng_state(state: dict):
 
 
 HOW_NOT_WHAT = ("learner.threads", "learner.device")    # may change on resume: the same run, run elsewhere
+HOW_LONG = ("collector.frames",)                        # may change on resume: the same run, continued further
 ADDED_SINCE = {"learner.critic_layer_norm": False}      # options added later: what a checkpoint without one ran
 
 
@@ -49,6 +50,17 @@ def comparable(cfg) -> dict:
         group, name = key.split(".")
         c.get(group, {}).pop(name, None)
     return c
+
+
+def resume_diff(cfg, saved: dict) -> list[str]:
+    """What keeps ``cfg`` from resuming a checkpoint saved with config ``saved``: every difference but
+    threads, device and how many frames the run aims at (a stopped run may be continued to more)."""
+    now, then = comparable(cfg), comparable(saved)
+    for c in (now, then):
+        for key in HOW_LONG:
+            group, name = key.split(".")
+            c.get(group, {}).pop(name, None)
+    return config_diff(now, then)
 
 
 def config_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
@@ -94,7 +106,7 @@ def load(path: Path, cfg=None) -> dict:
             raise CheckpointError(f"{what}. Start a new run, or resume with the rlops revision that wrote it")
         warnings.warn(f"{what}; its success may differ from what it scored in training", stacklevel=2)
     if cfg is not None:
-        diff = config_diff(comparable(cfg), comparable(state["config"]))
+        diff = resume_diff(cfg, state["config"])
         if diff:
             raise CheckpointError(f"{path} was written by another config; resume with the same overrides, "
                                   "or start a new run. Differences:\n  " + "\n  ".join(diff))

@@ -14,6 +14,6 @@ env:
 task:
   episode_steps: 180      # training episodes; evaluation runs the task's own 360
 learner: {hidden: 128, batch_size: 256, lr: 1.0e-3, utd: 1.0}
-collector: {frames: 100000, warmup_frames: 5000, frames_per_batch: 500}   # seed 0 at 80 k: chained 0.35, stack alone 0.40
+collector: {frames: 200000, warmup_frames: 5000, frames_per_batch: 500}
 eval: {every_frames: 25000, episodes: 10, operator_trials: 5}
 checkpoint: {every_frames: 10000}
