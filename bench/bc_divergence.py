@@ -27,13 +27,11 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from bench.operator_failures import LearnedFor
-from envs.factory import load_task, make_env, planner_config
+from envs.factory import load_task, task_config
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import COARSE_ALIGN, OPEN, PLACE_ALIGN, ScriptedOperators
 from rlops.evaluation import single_operator_trial
-from rlops.modules import operator_policy
-from trainers import checkpoint as ckpt
-from trainers.evaluate import load_actor, task_config
+from trainers.trained import Trained
 
 PHASES = ("align", "staging", "lower", "release")
 
@@ -90,14 +88,13 @@ def main():
     args = OmegaConf.from_cli(sys.argv[1:])
     if args.get("demos"):
         return demo_labels(args.demos, args.get("operator", "stack"))
-    state = ckpt.load(args.checkpoint)
-    cfg = OmegaConf.create(state["config"])
+    trained = Trained.open(args.checkpoint)
     seed, trials = int(args.get("seed", 7000)), int(args.get("trials", 20))
-    env, task = make_env(task_config(cfg.task.name), cfg.env, planner_config(), cfg.operators, seed=seed)
+    env, task = trained.env(seed=seed)
     op = task.operators.index(args.get("operator", "stack"))
     binding = CubeBinding(task, env.base_env.num_cubes)
     scripted = ScriptedOperators(task, env.base_env.num_cubes)
-    labelled = Labelled(op, LearnedFor(op, operator_policy(load_actor(state, cfg)), scripted), scripted, binding)
+    labelled = Labelled(op, LearnedFor(op, trained.policy(), scripted), scripted, binding)
     stats, ends = defaultdict(list), []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(trials):

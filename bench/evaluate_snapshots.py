@@ -10,12 +10,8 @@ import argparse
 import csv
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
-from envs.factory import make_env, planner_config
-from trainers import checkpoint as ckpt
-from trainers.evaluate import evaluate_policy, load_actor
-from rlops.modules import operator_policy
+from trainers.evaluate import evaluate_policy
+from trainers.trained import Trained
 
 
 def main():
@@ -23,20 +19,20 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("checkpoints", nargs="+")
     args = ap.parse_args()
-    states = sorted((ckpt.load(p) for p in args.checkpoints), key=lambda s: s["frames"])
-    cfg = OmegaConf.create(states[0]["config"])
-    env, task = make_env(cfg.task, cfg.env, planner_config(), cfg.operators, seed=cfg.eval.seed)
+    snapshots = sorted((Trained.open(p) for p in args.checkpoints), key=lambda t: t.frames)
+    cfg = snapshots[0].config
+    env, task = snapshots[0].env(cfg.task, seed=cfg.eval.seed)      # the run's in-training evaluation
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with (out / "metrics.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["frames", "metric", "value"])
-        for state in states:
-            result = evaluate_policy(env, task, operator_policy(load_actor(state, cfg)), cfg.eval.episodes,
-                                     cfg.eval.operator_trials, cfg.eval.seed)
-            w.writerows([state["frames"], f"eval/{k}", v] for k, v in result.items())
+        for snapshot in snapshots:
+            result = evaluate_policy(env, task, snapshot.policy(), cfg.eval.episodes, cfg.eval.operator_trials,
+                                     cfg.eval.seed)
+            w.writerows([snapshot.frames, f"eval/{k}", v] for k, v in result.items())
             f.flush()
-            print(f"frames={state['frames']} " + " ".join(f"{k}={v:.2f}" for k, v in result.items()))
+            print(f"frames={snapshot.frames} " + " ".join(f"{k}={v:.2f}" for k, v in result.items()))
     env.close()
 
 

@@ -22,9 +22,8 @@ from envs.factory import CONF_DIR, make_env
 from rlops.evaluation import single_operator_trial
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from trainers import checkpoint as ckpt
-from trainers.evaluate import load_actor
-from rlops.modules import operator_policy
 from trainers.train import train
+from trainers.trained import Trained
 
 DEFAULTS = ["task=stack", "task.episode_steps=180", "scheduler=planner",
             "learner.hidden=128", "learner.batch_size=256", "learner.lr=1e-3", "learner.utd=1.5",
@@ -58,7 +57,7 @@ def main():
         if td["done"].any():
             td = env.reset()
     env_fps = 1000 / (time.time() - t0)
-    policy = operator_policy(load_actor(ckpt.load(run_dir), cfg))
+    policy = Trained.open(run_dir).policy()
     reach = task.operators.index("reach")
     env.set_seed(cfg.eval.seed)
     with set_exploration_type(ExplorationType.DETERMINISTIC):

@@ -25,13 +25,13 @@ import time
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf, open_dict
+from omegaconf import open_dict
 
-from envs.factory import CONF_DIR, make_env, planner_config
-from rlops.modules import operator_policy
+from envs.factory import CONF_DIR
 from trainers import checkpoint as ckpt
-from trainers.evaluate import evaluate_policy, load_actor, task_config
+from trainers.evaluate import evaluate_policy
 from trainers.train import train
+from trainers.trained import Trained
 
 RECORDS = Path(__file__).resolve().parent / "runs"
 RECORDED_FILES = ("config.yaml", "run.txt", "metrics.csv")
@@ -72,18 +72,16 @@ def main():
         del cfg.hydra
     run_dir = Path(args.run_dir or f"runs/bench_chained/{name}")
     if args.skip_train:
-        cfg = OmegaConf.create(ckpt.load(run_dir)["config"])
         train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
     else:
         t0 = time.time()
         train(cfg, run_dir)
         train_s = time.time() - t0
-    state = ckpt.load(run_dir)
-    env, task_model = make_env(task_config(cfg.task.name), cfg.env, planner_config(), cfg.operators,
-                               seed=args.eval_seed)
+    trained = Trained.open(run_dir)
+    cfg, state = trained.config, trained.state
+    env, task_model = trained.env(seed=args.eval_seed)
     t0 = time.time()
-    result = evaluate_policy(env, task_model, operator_policy(load_actor(state, cfg)), args.episodes,
-                             args.trials, args.eval_seed)
+    result = evaluate_policy(env, task_model, trained.policy(), args.episodes, args.trials, args.eval_seed)
     env.close()
     lines = [f"run_dir={run_dir} eval_s={time.time() - t0:.0f} eval_seed={args.eval_seed} "
              f"episodes={args.episodes} trials={args.trials}",

@@ -14,13 +14,10 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from envs.factory import make_env, planner_config
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
 from rlops.evaluation import single_operator_trial
-from trainers import checkpoint as ckpt
-from trainers.evaluate import load_actor, task_config
-from rlops.modules import operator_policy
+from trainers.trained import Trained
 
 
 class Recorder:
@@ -65,13 +62,12 @@ def describe(td, binding: CubeBinding) -> str:
 
 def main():
     args = OmegaConf.from_cli(sys.argv[1:])
-    state = ckpt.load(args.checkpoint)
-    cfg = OmegaConf.create(state["config"])
+    trained = Trained.open(args.checkpoint)
     seed, trials = int(args.get("seed", 4000)), int(args.get("trials", 20))
-    env, task = make_env(task_config(cfg.task.name), cfg.env, planner_config(), cfg.operators, seed=seed)
+    env, task = trained.env(seed=seed)
     op = task.operators.index(args.operator)
     binding = CubeBinding(task, env.base_env.num_cubes)
-    learned = operator_policy(load_actor(state, cfg))
+    learned = trained.policy()
     scripted = ScriptedOperators(task, env.base_env.num_cubes)
     results = {}
     upstream = learned if args.get("starts", "scripted") == "learned" else scripted

@@ -27,12 +27,12 @@ from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from envs import constants as C
-from envs.factory import make_env
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
 from rlops.modules import operator_policy
-from trainers import checkpoint as ckpt
 from trainers.learner import Learner
+from trainers.train import heads_of
+from trainers.trained import Trained
 
 PHASES = ("carry", "over_goal_held", "placed_held", "released_on_base", "dropped_elsewhere")
 
@@ -54,18 +54,18 @@ def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool]:
 
 def main():
     args = OmegaConf.from_cli(sys.argv[1:])
-    state = ckpt.load(args.checkpoint)
-    cfg = OmegaConf.create(state["config"])
+    trained = Trained.open(args.checkpoint)
+    cfg = trained.config
     if args.get("rewards"):
         cfg.env.rewards = args.rewards
     episodes, seed = int(args.get("episodes", 20)), int(args.get("seed", 7000))
     scripted = args.get("policy", "learned") == "scripted"
-    env, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=seed)
+    env, task = trained.env(cfg.task, cfg.scheduler, seed=seed)       # the run's own training env
     op = task.operators.index("stack")
     binding = CubeBinding(task, env.base_env.num_cubes)
-    learner = Learner(OmegaConf.merge(cfg, {"learner": {"device": "cpu"}}), task,
-                      env.observation_spec["operator_obs"].shape[-1], env.action_spec.shape[-1])
-    learner.load_state_dict(state)
+    learner = Learner(OmegaConf.merge(cfg.learner, {"device": "cpu"}), trained.algorithm,     # for its critic
+                      env.observation_spec["operator_obs"].shape[-1], env.action_spec.shape[-1], *heads_of(cfg, task))
+    learner.load_state_dict(trained.state)
     policy = ScriptedOperators(task, env.base_env.num_cubes) if scripted else operator_policy(learner.actor)
     gamma = float(cfg.learner.gamma)
     exploration = ExplorationType.DETERMINISTIC if args.get("deterministic", False) else ExplorationType.RANDOM
@@ -116,7 +116,7 @@ def main():
                 td = env.step_mdp(td)
     env.close()
     print(f"policy={'scripted' if scripted else 'learned'} exploration={exploration.name} episodes={episodes} "
-          f"seed={seed} frames={state['frames']} rewards={cfg.env.rewards}")
+          f"seed={seed} frames={trained.frames} rewards={cfg.env.rewards}")
     print("phase               steps  mean_stack_reward  mean_grip_action  mean_|a_xy|  mean_cos(a_xy,to_goal)")
     for p in PHASES:
         n = phase_steps[p]

@@ -26,6 +26,17 @@ def planner_config():
     return OmegaConf.load(CONF_DIR / "scheduler" / "planner.yaml")
 
 
+def task_config(name: str):
+    """The task as ``conf/task/<name>.yaml`` defines it: chained evaluation runs the task's own
+    episode length, however long the training episodes were."""
+    from omegaconf import OmegaConf
+    path = CONF_DIR / "task" / f"{name}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in path.parent.glob("*.yaml")))
+        raise ValueError(f"unknown task {name!r}; choose one of {known}")
+    return OmegaConf.load(path)
+
+
 def load_task(task_cfg) -> SymbolicTask:
     return SymbolicTask.load(conf_path(task_cfg.domain), conf_path(task_cfg.problem))
 

@@ -90,11 +90,17 @@ class HeadInputs(nn.Module):
 
 
 class MultiHeadActor(nn.Module):
+    """``init_args``: the constructor's arguments (plain values and a bool tensor), which a checkpoint
+    keeps so that ``MultiHeadActor(**init_args)`` rebuilds this network before its weights load."""
+
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
                  act: str = "relu", head_inputs: torch.Tensor | None = None):
         super().__init__()
         self.num_operators, self.action_dim = num_operators, action_dim
         self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
+        self.init_args = {"obs_dim": obs_dim, "action_dim": action_dim, "num_operators": num_operators,
+                          "hidden": hidden, "act": act,
+                          "head_inputs": self.inputs.masks[self.inputs.group_of].bool().clone()}
         self.trunk = nn.Sequential(nn.Linear(obs_dim, hidden), activation(act),
                                    nn.Linear(hidden, hidden), activation(act))
         self.head1 = BatchedLinear((num_operators,), hidden, hidden)

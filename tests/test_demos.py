@@ -87,6 +87,11 @@ def test_dagger_clones_the_scripted_labels_of_its_own_states(tmp_path):
     state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
     assert "critic" not in state["optim"] and state["updates"] > 0
     assert "loss/loss_actor" in {m for _, m, _ in metrics(run_dir)}
+    from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
+    replay = TensorDictReplayBuffer(storage=LazyMemmapStorage(10_000, scratch_dir=run_dir / "buffer" / "storage"))
+    replay.loads(run_dir / "buffer")
+    grip = replay[:len(replay)]["action"][:, 3]
+    assert len(replay) == 400 and set(grip.unique().tolist()) <= {-1.0, 1.0}    # the scripts' commands, not its own
 
 
 def test_scripted_labels_replace_the_acted_actions(make_operator_env):

@@ -6,7 +6,9 @@ from tensordict import TensorDict
 
 from envs.factory import CONF_DIR, load_task
 from envs.features import OPERATOR_OBS_DIM
+from trainers.algorithms import algorithm
 from trainers.learner import Learner, NonFiniteError, resolve_device
+from trainers.train import heads_of
 
 B = 32
 
@@ -28,7 +30,7 @@ def batch(K: int, nan: bool = False):
 def make(*overrides):
     cfg = config(*overrides)
     task = load_task(cfg.task)
-    return Learner(cfg, task, OPERATOR_OBS_DIM, 4), len(task.operators)
+    return Learner(cfg.learner, algorithm(cfg.algo), OPERATOR_OBS_DIM, 4, *heads_of(cfg, task)), len(task.operators)
 
 
 def test_a_non_finite_update_changes_nothing_and_is_counted():
@@ -48,6 +50,16 @@ def test_a_non_finite_update_changes_nothing_and_is_counted():
     assert learner.nonfinite == 4
 
 
+def test_a_finite_loss_with_a_non_finite_gradient_changes_nothing():
+    learner, K = make()
+    learner.update(batch(K))
+    before = {k: v.clone() for k, v in learner.loss.state_dict().items()}
+    learner.actor.head2.weight.register_hook(lambda grad: grad * float("inf"))
+    assert learner.update(batch(K)) is None
+    assert all(torch.equal(v, learner.loss.state_dict()[k]) for k, v in before.items())
+    assert learner.nonfinite == 1
+
+
 def test_the_learner_runs_on_the_device_asked_for_and_refuses_a_missing_one(monkeypatch):
     learner, K = make("learner.device=cpu")
     assert learner.device == torch.device("cpu") and learner.acting is learner.actor
@@ -55,6 +67,8 @@ def test_the_learner_runs_on_the_device_asked_for_and_refuses_a_missing_one(monk
     again, _ = make("learner.device=auto")
     again.load_state_dict(learner.state_dict())               # a checkpoint loads on either
     assert torch.equal(again.actor.head2.weight.cpu(), learner.actor.head2.weight)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    assert resolve_device("auto") == torch.device("cuda")
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     assert resolve_device("auto") == torch.device("cpu")
     with pytest.raises(ValueError, match="learner.device=cuda but this machine has no CUDA device"):

@@ -291,3 +291,26 @@ def test_behaviour_cloning_pulls_the_mean_to_the_labels_however_wide_the_head():
         sum(v for k, v in out.items() if k.startswith("loss_")).backward()      # as the learner steps
         pulls.append(actor.head2.bias.grad[..., :A].clone())
     assert pulls[0].abs().max() > 0 and torch.allclose(pulls[0], pulls[1]), (pulls[0], pulls[1])
+
+
+def test_behaviour_cloning_moves_each_head_to_its_own_labels():
+    """A few steps on fixed labels bring each scheduled head's deterministic action closer to its
+    operator's labels (a flipped sign or another head's labels would move it away)."""
+    from rlops.objectives import OperatorBCLoss
+    torch.manual_seed(0)
+    actor = MultiHeadActor(D, A, K, hidden=H)
+    data = batch()
+    data["operator"] = (torch.arange(B) % K).unsqueeze(-1)
+    data["action"] = data["action"].clamp(-0.9, 0.9)
+    rows, op = torch.arange(B), data["operator"].squeeze(-1)
+
+    def error():
+        with torch.no_grad():
+            return (torch.tanh(actor(data["operator_obs"])[0][rows, op]) - data["action"]).abs().mean()
+
+    loss, optim, before = OperatorBCLoss(actor), torch.optim.Adam(actor.parameters(), lr=1e-2), error()
+    for _ in range(50):
+        optim.zero_grad()
+        sum(v for k, v in loss(data).items() if k.startswith("loss_")).backward()
+        optim.step()
+    assert error() < 0.5 * before, (before, error())

@@ -269,3 +269,35 @@ def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour
     assert ckpt.load(tmp_path, now)["config"]["learner"]["critic_layer_norm"] is False
     with pytest.raises(ckpt.CheckpointError, match="learner.critic_layer_norm: checkpoint False, now True"):
         ckpt.load(tmp_path, with_norm)
+
+
+def test_a_resumed_run_starts_from_its_checkpoint_not_from_scratch(short_run, tmp_path):
+    """Before its first update a resumed run holds its checkpoint's networks, optimiser moments,
+    temperatures, RNG, counters and wandb id (a learner restarted from scratch would pass every
+    test that only counts frames and rows)."""
+    import shutil
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.train import build
+    run_dir = tmp_path / "run"
+    shutil.copytree(short_run, run_dir)
+    saved = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
+    saved["nonfinite"] = 3                                  # as if three updates had been skipped
+    ckpt.save(run_dir, saved)
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=[*SMALL, "collector.frames=800", "eval.every_frames=400", "resume=auto"])
+    run = build(cfg, run_dir, ckpt.load(run_dir, cfg))
+    try:
+        now = run.learner.loss.state_dict()
+        assert saved["models"]["loss"].keys() == now.keys()
+        assert all(torch.equal(v, now[k]) for k, v in saved["models"]["loss"].items())    # networks, log_alpha
+        for name, opt in run.learner.optim.items():
+            moments = opt.state_dict()["state"]
+            assert all(torch.equal(v, moments[i][m]) for i, s in saved["optim"][name]["state"].items()
+                       for m, v in s.items())
+        assert torch.equal(torch.get_rng_state(), saved["rng"]["torch"])
+        assert (run.frames, run.updates, run.learner.nonfinite) == (saved["frames"], saved["updates"], 3)
+        assert run.logger.id == saved["wandb_id"] and len(run.buffer) == 400
+    finally:
+        run.collector.shutdown()
+        run.logger.close()

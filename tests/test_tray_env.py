@@ -228,3 +228,30 @@ def test_a_physics_blow_up_truncates_that_env_only(env2):
     assert torch.isfinite(td["observation"]).all()
     out = env2.reset(td.set("_reset", td["done"].clone()))
     assert not out["physics_blowup"].any() and out["state", "cube_pos"][1, 0, 2] < 0.1
+
+
+def test_non_finite_simulator_values_are_zeroed_and_cut_that_env_only(env2, monkeypatch):
+    """A simulator that returns NaN and inf (not only a fast cube) is caught as a blow-up, and its
+    values are zeroed before they reach an observation, a state or a buffer."""
+    td = env2.reset()
+    read_state, read_obs = env2._read_state, env2._observation
+
+    def poisoned_state():
+        s = read_state()
+        s["cube_pos"][1, 0] = float("nan")
+        s["cube_linvel"][1, 0] = float("inf")
+        return s
+
+    def poisoned_obs():
+        obs = read_obs()
+        obs[1, 0] = float("nan")
+        return obs
+
+    monkeypatch.setattr(env2, "_read_state", poisoned_state)
+    monkeypatch.setattr(env2, "_observation", poisoned_obs)
+    out = step(env2, td, zero_action(env2))
+    assert out["physics_blowup"].squeeze(-1).tolist() == [False, True]
+    assert torch.isfinite(out["observation"]).all()
+    assert all(torch.isfinite(v).all() for v in out["state"].values(True, True) if v.is_floating_point())
+    assert out["state", "cube_pos"][1, 0].tolist() == [0.0, 0.0, 0.0]
+    assert torch.equal(out["state", "cube_pos"][0], read_state()["cube_pos"][0])     # the other env is untouched

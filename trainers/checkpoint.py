@@ -74,6 +74,14 @@ def config_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
     return out
 
 
+def actor_args_from_weights(weights: dict, learner: dict) -> dict:
+    """``MultiHeadActor``'s constructor arguments of a checkpoint that predates ``actor_args``."""
+    heads, _, two_a = weights["head2.weight"].shape
+    return {"obs_dim": weights["inputs.masks"].shape[1], "action_dim": two_a // 2, "num_operators": heads,
+            "hidden": learner["hidden"], "act": learner["activation"],
+            "head_inputs": weights["inputs.masks"][weights["inputs.group_of"]].bool()}
+
+
 def save(run_dir: Path, state: dict):
     """Atomically replace the run's checkpoint (a crash mid-write keeps the previous one)."""
     path = run_dir / CHECKPOINT
@@ -98,6 +106,8 @@ def load(path: Path, cfg=None) -> dict:
     for key, value in ADDED_SINCE.items():
         group, name = key.split(".")
         state["config"].get(group, {}).setdefault(name, value)
+    if "actor_args" not in state:      # written before checkpoints kept them: read them off the weights
+        state["actor_args"] = actor_args_from_weights(state["models"]["actor"], state["config"]["learner"])
     version = state.get("obs_version", 1)          # checkpoints before the field read version 1
     if version != OPERATOR_OBS_VERSION:
         what = (f"{path} was trained on policy inputs of version {version}, and this rlops reads version "

@@ -18,7 +18,7 @@ from trainers import checkpoint as ckpt
 def export(checkpoint: Path, out: Path) -> Path:
     state = ckpt.load(checkpoint)
     policy = {"config": state["config"], "obs_version": state.get("obs_version", 1),
-              "frames": state["frames"], "updates": state["updates"],
+              "frames": state["frames"], "updates": state["updates"], "actor_args": state["actor_args"],
               "models": {"actor": {k: v.clone() for k, v in state["models"]["actor"].items()}}}
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.save(policy, out)

@@ -13,7 +13,6 @@ import copy
 
 import torch
 
-from envs.features import head_inputs
 from rlops.objectives import MultiOperatorSACLoss, OperatorBCLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 
@@ -47,27 +46,23 @@ def adam(params, lr: float) -> torch.optim.Adam:
 
 
 class Learner:
-    """One head per operator, each reading its operator's input columns
-    (``envs.features.head_inputs``; cloned heads without the motion inputs unless
-    ``learner.motion_inputs`` says otherwise), or one head for flat SAC (``algo=sac``)."""
+    """The heads of ``algo`` (a ``trainers.algorithms.Algorithm``): ``num_heads`` of them, head k reading
+    the observation columns ``head_inputs[k]`` (bool ``[K, D]``; None: every column). Which columns an
+    operator reads is the world's business (``envs.features.head_inputs``), not the learner's."""
 
-    def __init__(self, cfg, task, obs_dim: int, act_dim: int):
-        L = self.cfg = cfg.learner
+    def __init__(self, L, algo, obs_dim: int, act_dim: int, num_heads: int, head_inputs: torch.Tensor | None = None):
+        self.cfg = L
         self.device = resolve_device(L.device)
-        flat = cfg.algo == "sac"
-        cloning = cfg.algo in ("bc", "dagger")
-        motion = not cloning if L.motion_inputs is None else bool(L.motion_inputs)
-        K, inputs = (1, None) if flat else (len(task.operators), head_inputs(task, motion=motion))
-        self.actor = MultiHeadActor(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs)
-        if cloning:
+        self.actor = MultiHeadActor(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs)
+        if algo.loss == "bc":
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
-            critic = MultiHeadCritic(obs_dim, act_dim, K, L.hidden, L.activation, head_inputs=inputs,
+            critic = MultiHeadCritic(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs,
                                      layer_norm=L.critic_layer_norm)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                             bootstrap_through_task_end=not flat)
-            if flat:
+                                             bootstrap_through_task_end=algo.per_operator)
+            if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")
             self.optim = {"actor": adam(self.actor.parameters(), L.lr), "critic": adam(critic.parameters(), L.lr),
                           "alpha": adam([self.loss.log_alpha], L.lr)}
@@ -105,7 +100,7 @@ class Learner:
 
     def state_dict(self) -> dict:
         return {"models": {"loss": self.loss.state_dict(), "actor": self.actor.state_dict()},
-                "optim": {k: o.state_dict() for k, o in self.optim.items()}}
+                "actor_args": self.actor.init_args, "optim": {k: o.state_dict() for k, o in self.optim.items()}}
 
     def load_state_dict(self, state: dict):
         self.loss.load_state_dict(state["models"]["loss"])

@@ -4,28 +4,32 @@
     python -m trainers.train task=stack seed=0 resume=auto  # continue runs/stack-planner-sacx-s0 (skip if done)
     python -m trainers.train -m seed=0,1,2 resume=auto     # a sweep; the same command again finishes a crashed one
 
-One loop, CleanRL style: a TorchRL collector (in this process, in env processes in step with the
-loop or stepping while it updates, or Ray actors) runs the operator env (scheduler inside) with
-the scheduled operator's head acting; every frame goes into
-a replay buffer holding all K operator rewards; after the random warm-up, ``learner.utd`` updates
-per frame; evaluation (chained with the planner and per operator, deterministic, fixed seeds) and
-checkpoints every N frames; wandb (offline by default) and CSV logs next to the resolved config,
-git revision and seed. Last line printed: ``run_dir=<path>``. Each concern has its module: the
-learner on its device (``trainers.learner``), the replay buffer a resumed run finds again
-(``trainers.replay``), the logs (``trainers.logs``), the run's name and resume mode (``trainers.runs``).
+Two halves, as TorchRL's ``sota-implementations/sac`` reads: ``build`` makes the run's parts from
+its config (learner, replay and demonstrations, collector, evaluation env, logger, restored from
+the checkpoint when resuming); ``train`` runs one loop over them, CleanRL style. A TorchRL
+collector (in this process, in env processes in step with the loop or stepping while it updates,
+or Ray actors) runs the operator env (scheduler inside) with the scheduled operator's head acting;
+every frame goes into a replay buffer holding all K operator rewards; after the warm-up,
+``learner.utd`` updates per frame; evaluation (chained with the planner and per operator,
+deterministic, fixed seeds) and checkpoints every N frames; wandb (offline by default) and CSV
+logs next to the resolved config, git revision and seed. Last line printed: ``run_dir=<path>``.
+Each concern has its module: the learner on its device (``trainers.learner``), the replay buffer
+a resumed run finds again (``trainers.replay``), the logs (``trainers.logs``), the run's name and
+resume mode (``trainers.runs``).
 
-Algorithms (``algo=``): ``sacx``, one head per operator, each on its own reward (multi-operator
-SAC); ``sac``, flat SAC, one head on the task's own sparse reward; ``bc``, behaviour cloning: the
-collector runs the scripted operators and each head learns its operator's demonstrated actions;
-``dagger``: the heads act and learn the scripted operators' actions on the states they visit
-(``trainers.dagger``). ``demos=scripted`` adds a buffer of scripted-operator episodes sampled into
-every batch (``trainers.demos``); ``demos.count_in_budget`` says whether its frames count in
-``collector.frames``.
+Algorithms (``algo=``, one record each in ``trainers.algorithms``): ``sacx``, one head per
+operator, each on its own reward (multi-operator SAC); ``sac``, flat SAC, one head on the task's
+own sparse reward; ``bc``, behaviour cloning: the collector runs the scripted operators and each
+head learns its operator's demonstrated actions; ``dagger``: the heads act and learn the scripted
+operators' actions on the states they visit (``trainers.dagger``). ``demos=scripted`` adds a
+buffer of scripted-operator episodes sampled into every batch (``trainers.demos``);
+``demos.count_in_budget`` says whether its frames count in ``collector.frames``.
 """
 from __future__ import annotations
 
 import subprocess
 import time
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -33,24 +37,27 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
+from torchrl.data import TensorDictReplayBuffer
+from torchrl.modules import ProbabilisticActor
 from tqdm import tqdm
 
 from envs.factory import CONF_DIR, make_env, planner_config
-from envs.features import OPERATOR_OBS_VERSION
+from envs.features import OPERATOR_OBS_VERSION, head_inputs
 from envs.scripted import ScriptedOperators
+from rlops.modules import operator_policy
+from rlops.nstep import NStep
 from rlops.stats import OperatorStats
+from rlops.symbolic import SymbolicTask
 from rlops.transforms import schedule_of
 from trainers import checkpoint as ckpt, runs
-from trainers.evaluate import evaluate_policy
+from trainers.algorithms import Algorithm, algorithm
 from trainers.dagger import ScriptedLabels
 from trainers.demos import MixedSampler, load_or_collect
+from trainers.evaluate import evaluate_policy
 from trainers.learner import Learner
 from trainers.logs import RunLogger
-from rlops.nstep import NStep
-from rlops.modules import operator_policy
 from trainers.replay import open_replay, replay_state
 
-ALGOS = ("sacx", "sac", "bc", "dagger")
 COLLECTORS = ("single", "multisync", "async", "ray")
 
 
@@ -61,8 +68,7 @@ def env_factory(cfg, num_envs: int = 1, seed: int = 0, scheduler_cfg=None):
 
 def check_config(cfg):
     """Refuse, before anything is built, what this trainer cannot run."""
-    if cfg.algo not in ALGOS:
-        raise ValueError(f"algo={cfg.algo!r} is unknown; choose one of {', '.join(ALGOS)}")
+    algorithm(cfg.algo)
     if cfg.collector.kind not in COLLECTORS:
         raise ValueError(f"collector.kind={cfg.collector.kind!r} is unknown; choose one of {', '.join(COLLECTORS)}")
     if cfg.scheduler.name == "learned" and cfg.collector.kind != "single":
@@ -85,7 +91,7 @@ def make_collector(cfg, policy, frames: int, remaining: int):
     """The configured TorchRL collector, each worker's envs seeded by ``worker_seeds``."""
     C = cfg.collector
     makes = [partial(env_factory, cfg, 1, seed) for seed in worker_seeds(cfg, frames)]
-    warmup = 0 if cfg.algo == "bc" else max(C.warmup_frames - frames, 0)   # bc collects demonstrations only
+    warmup = max(algorithm(cfg.algo).warmup_frames(cfg) - frames, 0)
     kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
                   init_random_frames=warmup)
     if C.kind == "multisync":
@@ -104,12 +110,91 @@ def make_collector(cfg, policy, frames: int, remaining: int):
     return Collector(makes[0], policy, **kwargs)
 
 
+def heads_of(cfg, task) -> tuple[int, torch.Tensor | None]:
+    """How many heads the run's algorithm trains, and the observation columns each reads
+    (``envs.features.head_inputs``; the motion columns unless ``learner.motion_inputs`` or the
+    algorithm's default hides them)."""
+    algo = algorithm(cfg.algo)
+    if not algo.per_operator:
+        return 1, None
+    motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
+    return len(task.operators), head_inputs(task, motion=motion)
+
+
 def git_revision() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                               cwd=CONF_DIR.parent, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+@dataclass
+class Run:
+    """A run's parts, built from its config by ``build``; the loop (``train``) only uses them."""
+    cfg: DictConfig
+    run_dir: Path
+    algo: Algorithm
+    task: SymbolicTask
+    learner: Learner
+    policy: ProbabilisticActor            # the learned heads acting
+    acting: object                        # what steps the envs: the policy, or the scripted operators
+    relabel: ScriptedLabels | None        # DAgger's labels, put in place of the actions taken
+    buffer: TensorDictReplayBuffer
+    sampler: MixedSampler                 # online replay, with demonstrations mixed in if any
+    n_step: NStep
+    collector: object
+    scheduler: object | None              # the env's scheduler, whose learned state a checkpoint keeps
+    eval_env: object                      # chained evaluation: always the planner
+    logger: RunLogger
+    learning_starts: int
+    frames: int = 0                       # env frames spent, demonstrations counted or not
+    updates: int = 0
+
+    def save(self):
+        """The buffer's metadata first: the checkpoint, written last, is the record."""
+        state = {"config": ckpt.comparable(self.cfg), "obs_version": OPERATOR_OBS_VERSION, "frames": self.frames,
+                 "updates": self.updates, "wandb_id": self.logger.id, "nonfinite": self.learner.nonfinite,
+                 "replay": replay_state(self.buffer, self.run_dir), "n_step": self.n_step.state_dict(),
+                 "rng": ckpt.rng_state(), **self.learner.state_dict()}
+        if self.scheduler is not None:
+            state["scheduler"] = self.scheduler.learned_state()
+        ckpt.save(self.run_dir, state)
+
+
+def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = ()) -> Run:
+    """Every part of the run from its config, restored from ``state`` (a checkpoint) when resuming."""
+    algo, L = algorithm(cfg.algo), cfg.learner
+    probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
+    obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
+    probe.close()
+    learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, task))
+    buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
+    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
+                             learner.loss.in_keys) if cfg.demos.frames else None)
+    demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
+    n_step, frames, updates = NStep(L.n_step, L.gamma), demo_frames, 0
+    if state is not None:
+        learner.load_state_dict(state)
+        ckpt.set_rng_state(state["rng"])
+        frames, updates, learner.nonfinite = state["frames"], state["updates"], state["nonfinite"]
+        n_step.load_state_dict(state["n_step"])
+        cut = n_step.flush()      # steps waiting for their n-step window: the restarted envs cut their episodes
+        if cut is not None and cut.numel():
+            buffer.extend(cut)
+    policy = operator_policy(learner.acting)
+    acting = ScriptedOperators(task, cfg.task.num_cubes) if algo.scripted_acts else policy
+    collector = make_collector(cfg, acting, frames - demo_frames, max(cfg.collector.frames - frames, 0))
+    with (run_dir / "run.txt").open("a") as f:      # every collector start, so a resumed run's seeds are known too
+        f.write(f"collector_seeds@{frames}={','.join(map(str, worker_seeds(cfg, frames - demo_frames)))}\n")
+    scheduler = schedule_of(collector.env).scheduler if cfg.collector.kind == "single" else None
+    if state is not None and "scheduler" in state:
+        scheduler.load_learned_state(state["scheduler"])
+    return Run(cfg, run_dir, algo, task, learner, policy, acting,
+               ScriptedLabels(task, cfg.task.num_cubes) if algo.scripted_labels else None,
+               buffer, MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio), n_step, collector, scheduler,
+               env_factory(cfg, seed=cfg.eval.seed, scheduler_cfg=planner_config()), RunLogger(run_dir, cfg, state, list(tags)),
+               demo_frames + algo.learning_starts(cfg), frames, updates)
 
 
 def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
@@ -125,104 +210,57 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     if cfg.learner.threads:
         torch.set_num_threads(cfg.learner.threads)
     torch.manual_seed(cfg.seed)
-
-    probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
-    obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
-    probe.close()
-    L, C = cfg.learner, cfg.collector
-    learner = Learner(cfg, task, obs_dim, act_dim)
-    policy = operator_policy(learner.acting)
-    buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
-    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
-                             learner.loss.in_keys) if cfg.demos.frames else None)
-    sampler = MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio)
-    demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
-    n_step = NStep(L.n_step, L.gamma)
-
-    frames, updates = demo_frames, 0      # frames: env frames spent, demonstrations counted or not
-    if state is not None:
-        learner.load_state_dict(state)
-        ckpt.set_rng_state(state["rng"])
-        frames, updates, learner.nonfinite = state["frames"], state["updates"], state["nonfinite"]
-        n_step.load_state_dict(state["n_step"])
-        cut = n_step.flush()      # steps waiting for their n-step window: the restarted envs cut their episodes
-        if cut is not None and cut.numel():
-            buffer.extend(cut)
-    logger = RunLogger(run_dir, cfg, state, list(tags))
-
-    remaining = max(C.frames - frames, 0)
-    acting = ScriptedOperators(task, cfg.task.num_cubes) if cfg.algo == "bc" else policy
-    relabel = ScriptedLabels(task, cfg.task.num_cubes) if cfg.algo == "dagger" else None
-    learning_starts = demo_frames + (L.batch_size if cfg.algo == "bc" else C.warmup_frames)
-    collector = make_collector(cfg, acting, frames - demo_frames, remaining)
-    with (run_dir / "run.txt").open("a") as f:      # every collector start, so a resumed run's seeds are known too
-        f.write(f"collector_seeds@{frames}={','.join(map(str, worker_seeds(cfg, frames - demo_frames)))}\n")
-    scheduler = schedule_of(collector.env).scheduler if C.kind == "single" else None
-    if state is not None and "scheduler" in state:
-        scheduler.load_learned_state(state["scheduler"])
-    stats = OperatorStats(task.operators)
-    heads = task.operators if cfg.algo != "sac" else ("task",)
-    next_eval = (frames // cfg.eval.every_frames + 1) * cfg.eval.every_frames
-    next_ckpt = (frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
-    eval_env = env_factory(cfg, seed=cfg.eval.seed, scheduler_cfg=planner_config())   # chained = with the planner
-    bar = tqdm(total=C.frames, initial=frames, desc=f"{cfg.task.name} {cfg.scheduler.name} {cfg.algo}", unit="frame")
+    run = build(cfg, run_dir, state, tags)
+    C, E, heads = cfg.collector, cfg.eval, run.algo.head_names(run.task.operators)
+    stats = OperatorStats(run.task.operators)
+    next_eval = (run.frames // E.every_frames + 1) * E.every_frames
+    next_ckpt = (run.frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
+    bar = tqdm(total=C.frames, initial=run.frames, desc=f"{cfg.task.name} {cfg.scheduler.name} {cfg.algo}", unit="frame")
     latest, out, t0 = {}, None, time.time()
-
-    def checkpoint():      # the buffer's metadata first: the checkpoint, written last, is the record
-        state = {"config": ckpt.comparable(cfg), "obs_version": OPERATOR_OBS_VERSION, "frames": frames,
-                 "updates": updates, "wandb_id": logger.id, "nonfinite": learner.nonfinite,
-                 "replay": replay_state(buffer, run_dir), "n_step": n_step.state_dict(), "rng": ckpt.rng_state(),
-                 **learner.state_dict()}
-        if scheduler is not None:
-            state["scheduler"] = scheduler.learned_state()
-        ckpt.save(run_dir, state)
-
-    for batch in collector if remaining > 0 else []:
+    for batch in run.collector if run.frames < C.frames else []:
         batch = batch.reshape(-1, batch.shape[-1])    # [envs, time] (Ray adds a leading collector dim)
         for t in range(batch.shape[-1]):
             step = batch[..., t]
             stats.update(step["operator"], step["sched_steps"] == 0, step["next", "operator_success"])
-        n = batch.numel()
-        frames += n
-        buffer.extend(n_step(batch if relabel is None else relabel(batch)))
+        run.frames += batch.numel()
+        run.buffer.extend(run.n_step(batch if run.relabel is None else run.relabel(batch)))
         row = {}
-        if frames >= learning_starts:
-            for _ in range(max(int(n * L.utd), 1)):
-                done_update = learner.update(sampler.sample())
+        if run.frames >= run.learning_starts:
+            for _ in range(max(int(batch.numel() * cfg.learner.utd), 1)):
+                done_update = run.learner.update(run.sampler.sample())
                 out = out if done_update is None else done_update
-                updates += 1
+                run.updates += 1
             if out is not None:
                 row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})
                 for key, values in out["per_operator"].items():
                     row.update({f"{key}/{name}": v for name, v in zip(heads, values.tolist())})
-            row["train/nonfinite_updates"] = learner.nonfinite
-            if acting is policy:
-                learner.sync_acting()
-                collector.update_policy_weights_()
-        summary = stats.summary()
-        for name, s in summary.items():
+            row["train/nonfinite_updates"] = run.learner.nonfinite
+            if run.acting is run.policy:
+                run.learner.sync_acting()
+                run.collector.update_policy_weights_()
+        for name, s in stats.summary().items():
             if s["runs"]:
                 row[f"train/runs/{name}"], row[f"train/effect/{name}"] = s["runs"], s["success_rate"]
                 row[f"train/steps/{name}"] = s["mean_steps"]
-        stats = OperatorStats(task.operators)
+        stats = OperatorStats(run.task.operators)
         row["train/physics_blowups"] = int(batch["next", "physics_blowup"].sum())      # episodes the env cut
-        row["frames_per_s"] = (frames - bar.n) / max(time.time() - t0, 1e-9)
+        row["frames_per_s"] = (run.frames - bar.n) / max(time.time() - t0, 1e-9)
         t0 = time.time()
-        if frames >= next_eval:
-            trials = cfg.eval.operator_trials if cfg.algo != "sac" else 0     # flat SAC has no operator heads
-            latest = evaluate_policy(eval_env, task, policy, cfg.eval.episodes, trials, cfg.eval.seed)
+        if run.frames >= next_eval:
+            trials = E.operator_trials if run.algo.per_operator else 0     # flat SAC has no operator heads
+            latest = evaluate_policy(run.eval_env, run.task, run.policy, E.episodes, trials, E.seed)
             row.update({f"eval/{k}": v for k, v in latest.items()})
-            next_eval += cfg.eval.every_frames
-        logger.log(frames, row)
-        bar.update(frames - bar.n)
+            next_eval += E.every_frames
+        run.logger.log(run.frames, row)
+        bar.update(run.frames - bar.n)
         bar.set_postfix(fps=f"{row['frames_per_s']:.0f}", chained=f"{latest.get('chained_success', float('nan')):.2f}")
-        if frames >= next_ckpt:
-            checkpoint()
+        if run.frames >= next_ckpt:
+            run.save()
             next_ckpt += cfg.checkpoint.every_frames
-    collector.shutdown()
-    checkpoint()
+    run.collector.shutdown()
+    run.save()
     bar.close()
-    logger.close()
+    run.logger.close()
     return run_dir
 
 
