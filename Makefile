@@ -12,7 +12,7 @@ test: setup    ## the whole test suite on the real simulator
 	$(PY) -m pytest
 
 bench: setup   ## speed and success figures recorded in bench/RESULTS.md
-	$(PY) bench/env_throughput.py
-	$(PY) bench/planner_throughput.py
-	$(PY) bench/scripted_operators.py
-	$(PY) bench/update_throughput.py
+	$(PY) bench/speed/env_throughput.py
+	$(PY) bench/speed/planner_throughput.py
+	$(PY) bench/learning/scripted_operators.py
+	$(PY) bench/speed/update_throughput.py

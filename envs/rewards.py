@@ -54,7 +54,7 @@ def _let_go(table: dict) -> dict:
     """Stack's gripper term scores only the letting go of a placed cube (e1_let_go), not the holding
     of one elsewhere. Under e1_release a held cube that touches down on its base loses the +1 closing
     earned: on scripted STACK episodes the stack reward was 7.22 per step held over the goal, 6.20
-    placed and still held, 10.70 released on the base (bench/stack_diagnosis.py), so a head lowering
+    placed and still held, 10.70 released on the base (bench/diagnostics/stack_diagnosis.py), so a head lowering
     the cube while it holds it meets a step down just before the +5 of e11."""
     return {**table, "stack": tuple("e1_let_go" if e == "e1_release" else e for e in table["stack"])}
 

@@ -1,5 +1,5 @@
 """Scripted operators chained by the planner on the real simulator: the oracle that world,
-grounding, success tests and scheduler agree (full figures: bench/scripted_operators.py)."""
+grounding, success tests and scheduler agree (full figures: bench/learning/scripted_operators.py)."""
 import subprocess
 import sys
 

@@ -1,5 +1,5 @@
 """Learning curves of run directories: per-operator (Algorithm 2) and chained success against
-frames, one line per run. Used by ``notebooks/runs.ipynb`` and ``bench/plot_curves.py``."""
+frames, one line per run. Used by ``notebooks/runs.ipynb`` and ``bench/learning/plot_curves.py``."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -40,7 +40,7 @@ def resolve_device(name: str) -> torch.device:
 
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam in one fused kernel per step (CPU and CUDA): a SAC-X update 0.89x on the 2-core CPU
-    (bench/update_throughput.py), where torch's default, one small kernel per tensor, spent 12 %
+    (bench/speed/update_throughput.py), where torch's default, one small kernel per tensor, spent 12 %
     of the training loop in Adam."""
     return torch.optim.Adam(params, lr=lr, fused=True)
 

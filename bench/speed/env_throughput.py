@@ -1,20 +1,18 @@
 """Env steps per second, single process, random actions, on this machine.
 
-    python bench/env_throughput.py [--steps 600] [--rounds 3]
+    python bench/speed/env_throughput.py [steps=600] [rounds=3] [batch=8]
 
 (a) ManiSkill's stock StackCube-v1 with pd_ee_delta_pos through plain gymnasium (the baseline);
 (b) the rlops tray task (TrayStack-v1) through plain gymnasium;
 (c) ManiSkillEnv through TorchRL, plain, and with the operator transforms (predicates, 7 operator
-rewards, planner scheduler), with one env and with ``--batch`` envs stepped in one ManiSkillEnv
+rewards, planner scheduler), with one env and with ``batch`` envs stepped in one ManiSkillEnv
 (the transforms' cost is per batch, not per env). Steps are env steps (frames). Configurations
 alternate over rounds and each reports its median, so machine noise hits all alike.
 Last line: ratio_vs_stock=<(c with transforms, batched) / (a)>.
 """
 from __future__ import annotations
 
-import argparse
 import statistics
-import time
 
 import gymnasium as gym
 import mani_skill.envs  # noqa: F401
@@ -22,6 +20,7 @@ import torch
 from omegaconf import OmegaConf
 
 import envs  # noqa: F401
+from bench.common import Stopwatch, options
 from envs.factory import CONF_DIR, make_env
 from envs.maniskill_env import ManiSkillEnv
 
@@ -30,35 +29,30 @@ def gym_rate(env_id: str, steps: int, **kw) -> float:
     env = gym.make(env_id, obs_mode="state", sim_backend="cpu", **kw)
     env.reset(seed=0)
     env.action_space.seed(0)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(env.action_space.sample())
-        if bool(term.any() or trunc.any()):
-            env.reset()
-    rate = steps / (time.perf_counter() - t0)
+    with Stopwatch() as t:
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if bool(term.any() or trunc.any()):
+                env.reset()
     env.close()
-    return rate
+    return steps / t.s
 
 
 @torch.inference_mode()  # as TorchRL collectors run their envs
 def torchrl_rate(env, steps: int) -> float:
     td = env.reset()
     gen = torch.Generator().manual_seed(0)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        td["action"] = torch.rand(*env.batch_size, 4, generator=gen) * 2 - 1
-        td = env.step_mdp(env.step(td))
-        if td["done"].any():
-            td = env.reset()
-    return steps * env.batch_size.numel() / (time.perf_counter() - t0)
+    with Stopwatch() as t:
+        for _ in range(steps):
+            td["action"] = torch.rand(*env.batch_size, 4, generator=gen) * 2 - 1
+            td = env.step_mdp(env.step(td))
+            if td["done"].any():
+                td = env.reset()
+    return steps * env.batch_size.numel() / t.s
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=600)
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--batch", type=int, default=8, help="envs in one ManiSkillEnv (one process)")
-    args = ap.parse_args()
+    args = options(__doc__, {"steps": 600, "rounds": 3, "batch": 8})      # batch: envs in one ManiSkillEnv
     torch.set_num_threads(1)
     cfg = lambda p: OmegaConf.load(CONF_DIR / p)
     plain = ManiSkillEnv("stack", num_envs=1, seed=0)

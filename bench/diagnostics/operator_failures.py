@@ -2,18 +2,17 @@
 from the same starts (the scripted operators bring both to the trial's start), with the bound
 cube's final offset from its goal, its height, tilt, finger contact and the last gripper action.
 
-    python bench/operator_failures.py checkpoint=runs/<run> operator=insert trials=20 seed=4000
-    python bench/operator_failures.py ... starts=learned   # the learned heads bring both to the start
+    python bench/diagnostics/operator_failures.py checkpoint=runs/<run> operator=insert trials=20 seed=4000
+    python bench/diagnostics/operator_failures.py ... starts=learned   # the learned heads bring both to the start
 """
 from __future__ import annotations
 
 import math
-import sys
 
 import torch
-from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from bench.common import options
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
 from rlops.evaluation import single_operator_trial
@@ -61,16 +60,16 @@ def describe(td, binding: CubeBinding) -> str:
 
 
 def main():
-    args = OmegaConf.from_cli(sys.argv[1:])
+    args = options(__doc__, {"checkpoint": "???", "operator": "???", "trials": 20, "seed": 4000, "starts": "scripted"})
     trained = Trained.open(args.checkpoint)
-    seed, trials = int(args.get("seed", 4000)), int(args.get("trials", 20))
+    seed, trials = args.seed, args.trials
     env, task = trained.env(seed=seed)
     op = task.operators.index(args.operator)
     binding = CubeBinding(task, env.base_env.num_cubes)
     learned = trained.policy()
     scripted = ScriptedOperators(task, env.base_env.num_cubes)
     results = {}
-    upstream = learned if args.get("starts", "scripted") == "learned" else scripted
+    upstream = learned if args.starts == "learned" else scripted
     for name, policy in (("learned", LearnedFor(op, learned, upstream)), ("scripted", LearnedFor(op, scripted, upstream))):
         env.set_seed(seed)
         rec, rows = Recorder(policy), []

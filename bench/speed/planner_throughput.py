@@ -1,6 +1,6 @@
 """Planner cost per env when a batch of 256 envs replans, after warm-up (memo filled) and cold.
 
-    python bench/planner_throughput.py [--envs 256] [--problem tower3]
+    python bench/speed/planner_throughput.py [envs=256] [problem=tower3] [repeats=50]
 
 States are reachable ones: random walks over the ground operators from the problem's :init, plus
 random noise on the "physical" atoms (moving, above) that operators do not set. Last line:
@@ -8,11 +8,9 @@ us_per_env_replan=<x> (warm), the figure the design asks to keep well under 1000
 """
 from __future__ import annotations
 
-import argparse
-import time
-
 import torch
 
+from bench.common import Stopwatch, options
 from envs.factory import CONF_DIR
 from rlops.planner import Planner
 from rlops.symbolic import SymbolicTask
@@ -32,22 +30,18 @@ def reachable_states(task: SymbolicTask, n: int, gen: torch.Generator) -> torch.
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--envs", type=int, default=256)
-    ap.add_argument("--problem", default="tower3")
-    ap.add_argument("--repeats", type=int, default=50)
-    args = ap.parse_args()
+    args = options(__doc__, {"envs": 256, "problem": "tower3", "repeats": 50})
     task = SymbolicTask.load(CONF_DIR / "pddl/cubes_domain.pddl", CONF_DIR / f"pddl/{args.problem}.pddl")
     planner = Planner(task)
     gen = torch.Generator().manual_seed(0)
     states = reachable_states(task, args.envs, gen)
-    t0 = time.perf_counter()
-    planner.first_steps(states)
-    cold = (time.perf_counter() - t0) / args.envs * 1e6
-    t0 = time.perf_counter()
-    for _ in range(args.repeats):
+    with Stopwatch() as t:
         planner.first_steps(states)
-    warm = (time.perf_counter() - t0) / (args.repeats * args.envs) * 1e6
+    cold = t.s / args.envs * 1e6
+    with Stopwatch() as t:
+        for _ in range(args.repeats):
+            planner.first_steps(states)
+    warm = t.s / (args.repeats * args.envs) * 1e6
     print(f"problem={args.problem} atoms={len(task.atoms)} ground_variants={len(task.ground)} "
           f"envs={args.envs} distinct_states={len(set(planner.keys(states)))} memo={planner.memo_size}")
     print(f"cold_us_per_env={cold:.1f}")

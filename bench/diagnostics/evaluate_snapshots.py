@@ -1,25 +1,28 @@
 """Evaluate saved checkpoints of one run again (chained with the planner and per operator,
 deterministic, the run's evaluation settings) and write them as a run's ``metrics.csv`` into
-``--out``, so ``trainers.curves`` / ``bench/plot_curves.py`` plot the curve.
+``out``, so ``trainers.curves`` / ``bench/learning/plot_curves.py`` plot the curve.
 
-    python bench/evaluate_snapshots.py --out runs/<run>_reeval runs/<run>/snapshots/*.pt
+    python bench/diagnostics/evaluate_snapshots.py snapshots=runs/<run>/snapshots out=runs/<run>_reeval
+
+Every ``*.pt`` in ``snapshots`` is one checkpoint of the run.
 """
 from __future__ import annotations
 
-import argparse
 import csv
 from pathlib import Path
 
+from bench.common import options
 from trainers.evaluate import evaluate_policy
 from trainers.trained import Trained
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--out", required=True)
-    ap.add_argument("checkpoints", nargs="+")
-    args = ap.parse_args()
-    snapshots = sorted((Trained.open(p) for p in args.checkpoints), key=lambda t: t.frames)
+    args = options(__doc__, {"snapshots": None, "out": None})
+    paths = sorted(Path(args.snapshots).glob("*.pt")) if args.snapshots else []
+    if not paths or args.out is None:
+        raise SystemExit(f"snapshots=<a directory of checkpoints> (found none in {args.snapshots}) and out=<dir> "
+                         "are required")
+    snapshots = sorted((Trained.open(p) for p in paths), key=lambda t: t.frames)
     cfg = snapshots[0].config
     env, task = snapshots[0].env(cfg.task, seed=cfg.eval.seed)      # the run's in-training evaluation
     out = Path(args.out)

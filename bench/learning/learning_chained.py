@@ -1,39 +1,41 @@
 """Learned operators chained into the task: train a recipe (``conf/experiment/<name>.yaml``), then
 evaluate it with the planner on evaluation seeds no training env used, and record it.
 
-    python bench/learning_chained.py experiment=stack_rl seed=1      # STACK from operator rewards alone
-    python bench/learning_chained.py experiment=stack_demos          # demonstration-guided STACK
-    python bench/learning_chained.py experiment=insert_demos
-    python bench/learning_chained.py experiment=stack_demos algo=dagger demos=none   # any override on top
-    python bench/learning_chained.py --skip-train --run-dir <run>    # evaluate a finished run again
+    python bench/learning/learning_chained.py experiment=stack_rl seed=1      # STACK from operator rewards alone
+    python bench/learning/learning_chained.py experiment=stack_demos          # demonstration-guided STACK
+    python bench/learning/learning_chained.py experiment=insert_demos
+    python bench/learning/learning_chained.py experiment=stack_demos algo=dagger demos=none   # any override on top
+    python bench/learning/learning_chained.py skip_train=true run_dir=<run>   # evaluate a finished run again
+
+Its own keys: ``episodes`` (50), ``trials`` (20), ``eval_seed`` (5000), ``run_dir``, ``skip_train``,
+``record`` (true); every other ``key=value`` overrides the training config.
 
 Without ``experiment=`` it runs ``<task>_demos`` (``task=stack`` by default). The run lives in
-``runs/bench_chained/<name trainers.train gives it>`` (``--run-dir`` to choose; an existing run is refused unless
-``resume=auto``). The final policy is evaluated with deterministic actions: chained with the
-planner over ``--episodes`` episodes of the task's own length (``conf/task/<task>.yaml``), and
-each operator alone (Algorithm 2) over ``--trials`` trials. A finished run's small files
+``runs/bench_chained/<name trainers.train gives it>`` (``run_dir=`` to choose; an existing run is refused unless
+``resume=auto``, which continues it, also to more ``collector.frames``). The final policy is evaluated with deterministic actions: chained with the
+planner over ``episodes`` episodes of the task's own length (``conf/task/<task>.yaml``), and
+each operator alone (Algorithm 2) over ``trials`` trials. A finished run's small files
 (``config.yaml``, ``run.txt``, ``metrics.csv``) and its final evaluation (``evaluation.txt``) are
-copied to ``bench/runs/<run dir name>/`` (``--no-record`` to skip), so curves and tables redraw
-after ``runs/`` is gone; so is a run stopped early and evaluated with ``--skip-train``, its
+copied to ``bench/runs/<run dir name>/`` (``record=false`` to skip), so curves and tables redraw
+after ``runs/`` is gone; so is a run stopped early and evaluated with ``skip_train=true``, its
 evaluation saying where it stopped. Last line: ``chained_success=<x> frames=<n> train_s=<s>``.
 """
 from __future__ import annotations
 
-import argparse
 import shutil
-import time
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
+from bench.common import Stopwatch, options
 from envs.factory import CONF_DIR
 from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy
 from trainers.train import train
 from trainers.trained import Trained
 
-RECORDS = Path(__file__).resolve().parent / "runs"
+RECORDS = Path(__file__).resolve().parents[1] / "runs"
 RECORDED_FILES = ("config.yaml", "run.txt", "metrics.csv")
 
 
@@ -56,17 +58,11 @@ def record(run_dir: Path, lines: list[str]) -> Path:
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--episodes", type=int, default=50)
-    ap.add_argument("--trials", type=int, default=20)
-    ap.add_argument("--eval-seed", type=int, default=5000, help="first evaluation seed (training uses others)")
-    ap.add_argument("--run-dir", default=None)
-    ap.add_argument("--skip-train", action="store_true", help="evaluate the run already in --run-dir")
-    ap.add_argument("--no-record", action="store_true", help="do not copy the finished run to bench/runs/")
-    ap.add_argument("overrides", nargs="*")
-    args = ap.parse_args()
+    # eval_seed: the first evaluation seed (training uses others)
+    args, overrides = options(__doc__, {"episodes": 50, "trials": 20, "eval_seed": 5000, "run_dir": None,
+                                        "skip_train": False, "record": True}, passthrough=True)
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=experiment_overrides(args.overrides), return_hydra_config=True)
+        cfg = compose("train", overrides=experiment_overrides(overrides), return_hydra_config=True)
     name = Path(cfg.hydra.run.dir).name       # what trainers.train would name it: run_name + other overrides
     with open_dict(cfg):
         del cfg.hydra
@@ -74,23 +70,23 @@ def main():
     if args.skip_train:
         train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
     else:
-        t0 = time.time()
-        train(cfg, run_dir)
-        train_s = time.time() - t0
+        with Stopwatch() as training:
+            train(cfg, run_dir)
+        train_s = training.s
     trained = Trained.open(run_dir)
     cfg, state = trained.config, trained.state
     env, task_model = trained.env(seed=args.eval_seed)
-    t0 = time.time()
-    result = evaluate_policy(env, task_model, trained.policy(), args.episodes, args.trials, args.eval_seed)
+    with Stopwatch() as evaluation:
+        result = evaluate_policy(env, task_model, trained.policy(), args.episodes, args.trials, args.eval_seed)
     env.close()
-    lines = [f"run_dir={run_dir} eval_s={time.time() - t0:.0f} eval_seed={args.eval_seed} "
+    lines = [f"run_dir={run_dir} eval_s={evaluation.s:.0f} eval_seed={args.eval_seed} "
              f"episodes={args.episodes} trials={args.trials}",
              f"config: algo={cfg.algo} demos={dict(cfg.demos)} learner={dict(cfg.learner)} collector={dict(cfg.collector)}",
              *(f"{k}={v:.3f}" for k, v in result.items() if k != "chained_success"),
              f"chained_success={result['chained_success']:.3f} frames={state['frames']} train_s={train_s:.0f}"]
     if state["frames"] < cfg.collector.frames:
         lines.insert(-1, f"stopped at frames={state['frames']} of collector.frames={cfg.collector.frames}")
-    if not args.no_record and (state["frames"] >= cfg.collector.frames or args.skip_train):
+    if args.record and (state["frames"] >= cfg.collector.frames or args.skip_train):
         lines.insert(-1, f"recorded={record(run_dir, lines)}")
     print("\n".join(lines))
 

@@ -1,22 +1,19 @@
 """What keeping the replay buffer on disk costs: memmap (``buffer.storage=memmap``, restored on
 resume) against RAM, on real transitions of the STACK operator env, in one run.
 
-    python bench/replay_storage.py [--frames 150000] [--batch 256] [--threads 1]
+    python bench/speed/replay_storage.py [frames=150000] [batch=256] [threads=1]
 
-Collects 500 frames with random actions, tiles them to ``--frames`` rows in each storage, then
+Collects 500 frames with random actions, tiles them to ``frames`` rows in each storage, then
 times (a) sampling a batch (median of 200, the buffers in turn) and (b) a checkpoint's buffer
 write: TorchRL's ``dumps`` of the memmap storage in its own directory (metadata only) against
-saving the whole buffer as one dict with ``torch.save`` (what rlops did before). The storages:
+saving the whole buffer as one dict with ``torch.save`` (what rlops did before), in turn. The storages:
 every entry the env writes, in RAM and memmap, and memmap with the SAC-X loss's keys only (what
 ``trainers.replay`` keeps). Last line: ``sample_ratio_memmap_vs_memory=<x>
 checkpoint_ratio_dumps_vs_dict=<y> sample_ratio_loss_keys_vs_all=<z>``.
 """
 from __future__ import annotations
 
-import argparse
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import torch
@@ -24,7 +21,7 @@ from omegaconf import OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
-from bench.update_throughput import timed_alternating
+from bench.common import median_seconds_in_turn, options
 from envs.factory import CONF_DIR, make_env
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from rlops.objectives import MultiOperatorSACLoss
@@ -46,21 +43,8 @@ def sacx_loss_keys() -> list:
     return MultiOperatorSACLoss(MultiHeadActor(obs, act, K, 8), MultiHeadCritic(obs, act, K, 8)).in_keys
 
 
-def median_ms(step, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - t)
-    return 1000 * statistics.median(times)
-
-
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--frames", type=int, default=150_000)
-    ap.add_argument("--batch", type=int, default=256)
-    ap.add_argument("--threads", type=int, default=1)
-    args = ap.parse_args()
+    args = options(__doc__, {"frames": 150_000, "batch": 256, "threads": 1})
     torch.set_num_threads(args.threads)
     chunk = transitions(500)
     with tempfile.TemporaryDirectory() as tmp:
@@ -74,11 +58,12 @@ def main():
             for _ in range(args.frames // len(chunk)):
                 buffer.extend(chunk.clone())
         sample = {k: 1000 * t for k, t in
-                  zip(buffers, timed_alternating([lambda b=b: b.sample(args.batch) for b in buffers.values()], 200))}
+                  zip(buffers, median_seconds_in_turn([lambda b=b: b.sample(args.batch) for b in buffers.values()], 200))}
         kept = len(buffers["memmap, loss keys"][:1].exclude("index").keys(True, True))
         mem = buffers["memory"]
-        write = {"dumps (memmap)": median_ms(lambda: buffers["memmap"].dumps(tmp / "mm"), 5),
-                 "torch.save dict": median_ms(lambda: torch.save(mem[: len(mem)].to_dict(), tmp / "buffer.pt"), 3)}
+        dumps, save = median_seconds_in_turn([lambda: buffers["memmap"].dumps(tmp / "mm"),
+                                              lambda: torch.save(mem[: len(mem)].to_dict(), tmp / "buffer.pt")], 3, 1)
+        write = {"dumps (memmap)": 1000 * dumps, "torch.save dict": 1000 * save}
         size = (tmp / "buffer.pt").stat().st_size / 2**20
     print(f"{len(buffers['memmap'])} transitions of {len(chunk.keys(True, True))} entries ({kept} kept for the loss), "
           f"dict checkpoint {size:.0f} MiB, threads={args.threads}")

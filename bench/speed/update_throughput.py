@@ -1,7 +1,7 @@
 """Learner update cost: the K-operator SAC-X loss against the naive design, in one run.
 
-    python bench/update_throughput.py [--batch 256] [--hidden 256] [--operators 7] [--threads 2]
-    git worktree add /tmp/before <rev> && python bench/update_throughput.py --against /tmp/before
+    python bench/speed/update_throughput.py [batch=256] [hidden=256] [operators=7] [threads=2]
+    git worktree add /tmp/before <rev> && python bench/speed/update_throughput.py against=/tmp/before
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
 heads, with torch's default Adam, with the learner's fused one, and with the fused one and
@@ -10,17 +10,15 @@ SACLoss updates, one per operator (the naive design, same widths); (c) one Torch
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
 fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>.
-``--against <checkout>`` also times that revision's fused (a), in turn with this one's, in this
-process (a noisy machine's runs of the script disagree by more than a change may gain), and
-prints ratio_vs_against=<this fused (a) / theirs>.
+``against=<checkout>`` also times that revision's fused (a) in a process of its own, in turn with
+this one's over three rounds (a noisy machine's runs of the script disagree by more than a change
+may gain), and prints ratio_vs_against=<this fused (a) / theirs>.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import statistics
+import subprocess
 import sys
-import time
 
 import torch
 from tensordict import TensorDict
@@ -30,6 +28,7 @@ from torchrl.data import Bounded
 from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate
 
+from bench.common import median_seconds_in_turn, options
 from rlops.objectives import MultiOperatorSACLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from trainers.learner import adam
@@ -43,20 +42,6 @@ def data(B: int, K: int, reward_dims: int) -> TensorDict:
         ("next", "operator_obs"): torch.randn(B, OBS), ("next", "reward"): torch.randn(B, reward_dims),
         ("next", "terminated"): torch.zeros(B, 1, dtype=torch.bool),
         ("next", "done"): torch.zeros(B, 1, dtype=torch.bool)}, [B])
-
-
-def timed_alternating(steps: list, repeats: int) -> list[float]:
-    """Median seconds of each step, timed in turn so that a noisy machine slows all alike."""
-    for step in steps:
-        for _ in range(3):
-            step()
-    times = [[] for _ in steps]
-    for _ in range(repeats):
-        for step, out in zip(steps, times):
-            t0 = time.perf_counter()
-            step()
-            out.append(time.perf_counter() - t0)
-    return [statistics.median(t) for t in times]
 
 
 def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False):
@@ -117,46 +102,54 @@ def multi_operator_flops(B, K, h) -> float:
 
 def matmul_rate(n=2048) -> float:
     a, b = torch.randn(n, n), torch.randn(n, n)
-    t = timed_alternating([lambda: a @ b], 10)[0]
+    t = median_seconds_in_turn([lambda: a @ b], 10)[0]
     return 2 * n ** 3 / t
 
 
-def other_revision_update(root: str, B, K, h):
-    """The fused (a) step as the checkout at ``root`` builds it: its modules imported on their own,
-    then this revision's put back."""
-    ours = lambda name: name.split(".")[0] in ("bench", "envs", "rlops", "trainers")
-    saved = {name: sys.modules.pop(name) for name in list(sys.modules) if ours(name)}
-    sys.path.insert(0, root)
+THEIRS = """
+import importlib, statistics, time, torch
+torch.set_num_threads({threads}); torch.manual_seed(0)
+for name in ("bench.speed.update_throughput", "bench.update_throughput"):   # the script's place then and now
     try:
-        return importlib.import_module("bench.update_throughput").multi_operator_update(B, K, h, fused=True)
-    finally:
-        sys.path.remove(root)
-        for name in [name for name in sys.modules if ours(name)]:
-            del sys.modules[name]
-        sys.modules.update(saved)
+        step = importlib.import_module(name).multi_operator_update({B}, {K}, {h}, fused=True)
+        break
+    except ModuleNotFoundError:
+        pass
+for _ in range(3):
+    step()
+times = []
+for _ in range({repeats}):
+    t0 = time.perf_counter(); step(); times.append(time.perf_counter() - t0)
+print(statistics.median(times))
+"""
+
+
+def other_revision_seconds(root: str, threads: int, B, K, h, repeats: int) -> float:
+    """The fused (a) step's median seconds as the checkout at ``root`` builds it, in a Python
+    started in that checkout (its own modules first on the path)."""
+    code = THEIRS.format(threads=threads, B=B, K=K, h=h, repeats=repeats)
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--batch", type=int, default=256)
-    ap.add_argument("--hidden", type=int, default=256)
-    ap.add_argument("--operators", type=int, default=7)
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--repeats", type=int, default=20)
-    ap.add_argument("--against", default=None, help="a checkout of another revision to time in turn with this one")
-    args = ap.parse_args()
+    args = options(__doc__, {"batch": 256, "hidden": 256, "operators": 7, "threads": 2, "repeats": 20,
+                             "against": None})      # against: a checkout of another revision
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a, a_fused, a_norm = timed_alternating([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
+    a, a_fused, a_norm = median_seconds_in_turn([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
                                             multi_operator_update(B, K, h, fused=True, layer_norm=True)], args.repeats)
     if args.against:
-        ours, theirs = timed_alternating([multi_operator_update(B, K, h, fused=True),
-                                          other_revision_update(args.against, B, K, h)], args.repeats)
+        step, rounds = multi_operator_update(B, K, h, fused=True), ([], [])
+        for _ in range(3):
+            rounds[0].append(median_seconds_in_turn([step], args.repeats)[0])
+            rounds[1].append(other_revision_seconds(args.against, args.threads, B, K, h, args.repeats))
+        ours, theirs = statistics.median(rounds[0]), statistics.median(rounds[1])
         print(f"fused (a): this revision {ours * 1e3:.1f} ms, {args.against} {theirs * 1e3:.1f} ms")
     naive = [sac_update(B, h) for _ in range(K)]
-    b, = timed_alternating([lambda: [s() for s in naive]], max(3, args.repeats // K))
-    c, = timed_alternating([sac_update(B, h)], args.repeats)
+    b, = median_seconds_in_turn([lambda: [s() for s in naive]], max(3, args.repeats // K))
+    c, = median_seconds_in_turn([sac_update(B, h)], args.repeats)
     rate = matmul_rate()
     achieved = multi_operator_flops(B, K, h) / a
     print(f"batch={B} hidden={h} operators={K} threads={args.threads}")

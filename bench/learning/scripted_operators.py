@@ -1,20 +1,18 @@
 """Scripted operators as the oracle of world, grounding, success tests and scheduler.
 
-    python bench/scripted_operators.py [--episodes 100] [--tasks stack insert tower3 insert2]
+    python bench/learning/scripted_operators.py [episodes=100] [tasks=[stack,insert,tower3,insert2]] [skip_chained=true]
 
 (1) Chained: the planner scheduler chains the scripted operators; task success over
-``--episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
+``episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
 episodes run chained until that operator's preconditions hold, then the scheduler is frozen to it; a trial succeeds when its success test holds for its hold time
 within the operator's time-out (45 steps; insert 90). Prints a table; the last line is the worst ratio to its target.
 """
 from __future__ import annotations
 
-import argparse
-import time
-
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
+from bench.common import Stopwatch, options
 from envs.demo import run_episode
 from envs.factory import CONF_DIR, make_env
 from envs.scripted import ScriptedOperators
@@ -32,14 +30,9 @@ def build(task_name: str, seed: int):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", type=int, default=100)
-    ap.add_argument("--tasks", nargs="+", default=list(TARGETS))
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--skip-chained", action="store_true")
-    args = ap.parse_args()
+    args = options(__doc__, {"episodes": 100, "tasks": list(TARGETS), "seed": 0, "skip_chained": False})
     rows, worst = [], float("inf")
-    t0 = time.time()
+    wall = Stopwatch()
     for name in [] if args.skip_chained else args.tasks:
         env, task, policy = build(name, args.seed)
         wins = sum(run_episode(env, policy, task)[0]
@@ -63,7 +56,7 @@ def main():
     print(f"{'what':<40} {'success':>8} {'target':>7}")
     for what, rate, target in rows:
         print(f"{what:<40} {rate:>8.3f} {target:>7.2f}")
-    print(f"wall_s={time.time() - t0:.0f}")
+    print(f"wall_s={wall.s:.0f}")
     print(f"worst_ratio_to_target={worst:.3f}")
 
 

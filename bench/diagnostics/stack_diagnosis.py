@@ -1,9 +1,9 @@
 """Why a stack head does not stack: its segments in training-like episodes, phase by phase.
 
-    python bench/stack_diagnosis.py checkpoint=runs/<run> episodes=20 seed=7000      # the learned heads, stochastic
-    python bench/stack_diagnosis.py checkpoint=runs/<run> episodes=20 deterministic=true
-    python bench/stack_diagnosis.py checkpoint=runs/<run> policy=scripted            # the scripted operators
-    python bench/stack_diagnosis.py checkpoint=runs/<run> policy=scripted rewards=paper   # scored by another table
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> episodes=20 seed=7000      # the learned heads, stochastic
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> episodes=20 deterministic=true
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted            # the scripted operators
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted rewards=paper   # scored by another table
 
 Runs the run's own training env (task, episode length, scheduler, rewards) for ``episodes``
 episodes with the learned heads acting as in training (or the scripted operators), and reads every
@@ -19,13 +19,13 @@ bound: it ignores what follows the segment). Last line: ``stacked=<segments stac
 """
 from __future__ import annotations
 
-import sys
 from collections import defaultdict
 
 import torch
 from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from bench.common import options
 from envs import constants as C
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
@@ -53,13 +53,14 @@ def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool]:
 
 
 def main():
-    args = OmegaConf.from_cli(sys.argv[1:])
+    args = options(__doc__, {"checkpoint": "???", "episodes": 20, "seed": 7000, "deterministic": False,
+                             "policy": "learned", "rewards": None})
     trained = Trained.open(args.checkpoint)
     cfg = trained.config
-    if args.get("rewards"):
+    if args.rewards:
         cfg.env.rewards = args.rewards
-    episodes, seed = int(args.get("episodes", 20)), int(args.get("seed", 7000))
-    scripted = args.get("policy", "learned") == "scripted"
+    episodes, seed = args.episodes, args.seed
+    scripted = args.policy == "scripted"
     env, task = trained.env(cfg.task, cfg.scheduler, seed=seed)       # the run's own training env
     op = task.operators.index("stack")
     binding = CubeBinding(task, env.base_env.num_cubes)
@@ -68,7 +69,7 @@ def main():
     learner.load_state_dict(trained.state)
     policy = ScriptedOperators(task, env.base_env.num_cubes) if scripted else operator_policy(learner.actor)
     gamma = float(cfg.learner.gamma)
-    exploration = ExplorationType.DETERMINISTIC if args.get("deterministic", False) else ExplorationType.RANDOM
+    exploration = ExplorationType.DETERMINISTIC if args.deterministic else ExplorationType.RANDOM
     phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
     phase_speed, phase_cos = defaultdict(float), defaultdict(float)
     segments, current = [], None

@@ -3,8 +3,8 @@ operators bring it to the trial's start) with every state it visits labelled by 
 operator, compared per phase of the scripted rule (align over the goal, descend to staging, lower,
 release) and per action dimension.
 
-    python bench/bc_divergence.py checkpoint=runs/<bc run> operator=stack trials=20 seed=7000
-    python bench/bc_divergence.py demos=runs/<run>/demos operator=stack     # the teacher's labels only
+    python bench/diagnostics/bc_divergence.py checkpoint=runs/<bc run> operator=stack trials=20 seed=7000
+    python bench/diagnostics/bc_divergence.py demos=runs/<run>/demos operator=stack     # the teacher's labels only
 
 Prints per phase: steps, mean |learned - scripted| of the xy and z commands, the mean z command of
 each, how often the z command has the scripted sign (where the scripted one is not near zero), how
@@ -17,16 +17,15 @@ command while closed (what a smooth network cannot fit).
 from __future__ import annotations
 
 import json
-import sys
 from collections import defaultdict
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from bench.operator_failures import LearnedFor
+from bench.common import options
+from bench.diagnostics.operator_failures import LearnedFor
 from envs.factory import load_task, task_config
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import COARSE_ALIGN, OPEN, PLACE_ALIGN, ScriptedOperators
@@ -85,13 +84,13 @@ def demo_labels(path: str, operator: str):
 
 
 def main():
-    args = OmegaConf.from_cli(sys.argv[1:])
-    if args.get("demos"):
-        return demo_labels(args.demos, args.get("operator", "stack"))
+    args = options(__doc__, {"checkpoint": None, "demos": None, "operator": "stack", "trials": 20, "seed": 7000})
+    if args.demos:
+        return demo_labels(args.demos, args.operator)
     trained = Trained.open(args.checkpoint)
-    seed, trials = int(args.get("seed", 7000)), int(args.get("trials", 20))
+    seed, trials = args.seed, args.trials
     env, task = trained.env(seed=seed)
-    op = task.operators.index(args.get("operator", "stack"))
+    op = task.operators.index(args.operator)
     binding = CubeBinding(task, env.base_env.num_cubes)
     scripted = ScriptedOperators(task, env.base_env.num_cubes)
     labelled = Labelled(op, LearnedFor(op, trained.policy(), scripted), scripted, binding)
