@@ -39,6 +39,8 @@ collector:
   kind: single          # single | multisync (env processes) | async (env processes stepping while the learner
                         # updates: on 2 cores, workers=1 learner.threads=1) | ray (Ray actors, one machine or a cluster)
   workers: 2            # multisync, async and ray
+  envs: 1               # task instances in each worker's ManiSkillEnv, stepped in turn (the operator
+                        # transforms run once per batch of them; bench/speed/env_throughput.py)
   ray_init:             # ray only: arguments of ray.init (null: Ray's default)
     address: null       # auto: join a running cluster; null: start one on this machine
     num_cpus: null

@@ -145,3 +145,109 @@ def test_the_tray_env_node_builds_the_operator_env(tmp_path):
         assert env.base_env.task == "insert"
     finally:
         env.close()
+
+
+def compose_lamps(tmp_path, config: str, overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    import rlops.configs  # noqa: F401  (registers the nodes)
+    import torchrl.trainers.algorithms.configs  # noqa: F401
+    from rlops.examples.lamp_world import DATA
+    OmegaConf.register_new_resolver("lamps", lambda name: str(DATA / name), replace=True)
+    (tmp_path / "lamps.yaml").write_text(config)
+    with initialize_config_dir(str(tmp_path), version_base="1.3"):
+        return compose("lamps", overrides=overrides)
+
+
+@pytest.mark.parametrize("name, options", [("planner", []), ("uniform", []), ("learned", []),
+                                           ("weighted", ["env.transform.scheduler.main=switch"]),
+                                           ("fixed", ["env.transform.scheduler.operator=approach"])])
+def test_every_scheduler_node_builds_its_scheduler(tmp_path, name, options):
+    from hydra.utils import instantiate
+    from rlops.schedulers import SCHEDULERS
+    from rlops.transforms import schedule_of
+    cfg = compose_lamps(tmp_path, CONFIG, [f"rlops_scheduler@env.transform.scheduler={name}", *options])
+    env = instantiate(cfg.env)
+    scheduler = schedule_of(env).scheduler
+    assert type(scheduler) is SCHEDULERS[name]
+    assert env.rollout(5)["operator"].shape == (4, 5, 1)
+    if name == "fixed":
+        assert (env.rollout(5)["operator"] == 0).all()              # approach, whatever holds
+
+
+BC_CONFIG = """
+defaults:
+  - env@env: transformed_env
+  - env@env.base_env: rlops_lamp_world
+  - transform@env.transform: rlops_operators
+  - rlops_scheduler@env.transform.scheduler: planner
+  - network@actor: rlops_multi_head_actor
+  - loss@loss: rlops_operator_bc
+  - _self_
+
+env:
+  base_env: {num_envs: 4}
+  transform:
+    domain: ${lamps:lamps_domain.pddl}
+    problem: ${lamps:lamps_problem.pddl}
+    grounding: rlops.examples.lamp_world.lamp_predicates
+    rewards: rlops.examples.lamp_world.lamp_rewards
+    observation: rlops.examples.lamp_world.lamp_observation
+    observation_dim: 2
+    hold_steps: {approach: 1, switch: 1}
+    scheduler: {timeout: 20}
+actor: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
+loss:
+  actor: ${actor}
+  margin: 0.01
+"""
+
+
+def test_the_behaviour_cloning_loss_node_clones_the_scripted_lamp_operators(tmp_path):
+    from hydra.utils import instantiate
+    from rlops.examples.lamp_world import lamp_policy
+    cfg = compose_lamps(tmp_path, BC_CONFIG, [])
+    env, loss = instantiate(cfg.env), instantiate(cfg.loss)
+    assert type(loss).__name__ == "OperatorBCLoss" and loss.margin == 0.01
+    demos = env.rollout(40, lamp_policy, break_when_any_done=False).reshape(-1)
+    optim = torch.optim.Adam(loss.parameters(), lr=1e-2)
+    first = None
+    for _ in range(30):
+        out = loss(demos)
+        total = out["loss_actor"] + out["loss_scale"]
+        first = total.item() if first is None else first
+        optim.zero_grad()
+        total.backward()
+        optim.step()
+    assert total.item() < first
+
+
+SCALED_REWARDS = '''
+from rlops.examples.lamp_world import lamp_rewards
+
+
+class ScaledLampRewards:
+    """lamp_rewards times ``scale``: a callable given as a class, built with callable_kwargs."""
+
+    def __init__(self, task, scale):
+        self.scale = scale
+
+    def __call__(self, td, next_td):
+        rewards, success = lamp_rewards(td, next_td)
+        return rewards * self.scale, success
+'''
+
+
+def test_callable_kwargs_build_a_callable_given_as_a_class(tmp_path, monkeypatch):
+    from hydra.utils import instantiate
+    from rlops.examples.lamp_world import lamp_policy
+    (tmp_path / "scaled_lamp_rewards.py").write_text(SCALED_REWARDS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    rollouts = []
+    for rewards in ("rlops.examples.lamp_world.lamp_rewards", "scaled_lamp_rewards.ScaledLampRewards"):
+        cfg = compose_lamps(tmp_path, CONFIG, [f"env.transform.rewards={rewards}",
+                                               "+env.transform.callable_kwargs.scale=3.0"])
+        rollouts.append(instantiate(cfg.env).rollout(10, lamp_policy, break_when_any_done=False))
+    plain, scaled = (r["next", "reward"] for r in rollouts)
+    assert plain.abs().sum() > 0 and torch.allclose(scaled, 3.0 * plain)

@@ -110,7 +110,8 @@ def test_a_killed_sweep_finishes_its_unfinished_job(tmp_path):
     proc.wait()
     jobs = dirs()
     first = torch.load(jobs[0] / ckpt.CHECKPOINT, weights_only=True)
-    assert first["frames"] == 400 and torch.load(jobs[1] / ckpt.CHECKPOINT, weights_only=True)["frames"] < 400
+    killed_at = torch.load(jobs[1] / ckpt.CHECKPOINT, weights_only=True)["frames"]
+    assert first["frames"] == 400 and 0 < killed_at < 400
     finished_at = (jobs[0] / ckpt.CHECKPOINT).stat().st_mtime_ns
 
     out = subprocess.run(sweep, capture_output=True, text=True, timeout=900)
@@ -118,6 +119,8 @@ def test_a_killed_sweep_finishes_its_unfinished_job(tmp_path):
     assert f"{jobs[0]} has reached collector.frames=400: skipped" in out.stdout + out.stderr
     assert (jobs[0] / ckpt.CHECKPOINT).stat().st_mtime_ns == finished_at
     assert torch.load(jobs[1] / ckpt.CHECKPOINT, weights_only=True)["frames"] == 400
+    starts = [line.split("=")[0] for line in (jobs[1] / "run.txt").read_text().splitlines() if "collector_seeds@" in line]
+    assert starts == ["collector_seeds@0", f"collector_seeds@{killed_at}"]      # continued, not started again
     assert dirs() == jobs and all(len(p.name) < 130 for p in jobs)        # the long override list is hashed
 
 

@@ -194,6 +194,22 @@ def test_each_collector_kind_builds_its_torchrl_collector(kind, cls):
         collector.shutdown()
 
 
+def test_a_collector_steps_several_envs_in_one_maniskill_env():
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.train import make_collector
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["collector.envs=3", "collector.frames_per_batch=6", "collector.warmup_frames=0"])
+    collector = make_collector(cfg, None, 0, 6)
+    try:
+        batch = next(iter(collector))
+    finally:
+        collector.shutdown()
+    assert batch.shape == (3, 2)
+    cubes = batch["state", "cube_pos"][:, 0]                       # each env's first state
+    assert not torch.allclose(cubes[0], cubes[1]) and not torch.allclose(cubes[1], cubes[2])
+
+
 def test_unknown_algorithm_is_named(tmp_path):
     out = subprocess.run(train_cmd(tmp_path, "algo=dqn"), capture_output=True, text=True, timeout=300)
     assert out.returncode != 0 and "algo='dqn' is unknown; choose one of sacx, sac, bc, dagger" in out.stderr

@@ -90,7 +90,7 @@ def worker_seeds(cfg, frames: int) -> list[int]:
 def make_collector(cfg, policy, frames: int, remaining: int):
     """The configured TorchRL collector, each worker's envs seeded by ``worker_seeds``."""
     C = cfg.collector
-    makes = [partial(env_factory, cfg, 1, seed) for seed in worker_seeds(cfg, frames)]
+    makes = [partial(env_factory, cfg, C.envs, seed) for seed in worker_seeds(cfg, frames)]
     warmup = max(algorithm(cfg.algo).warmup_frames(cfg) - frames, 0)
     kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
                   init_random_frames=warmup)
