@@ -77,6 +77,22 @@ def test_the_committed_stack_policy_chains_its_known_episodes(tmp_path):
     assert lines[-1] == "chained_success=1.000"
 
 
+def test_one_command_evaluates_a_policy_on_every_task_of_its_world(tmp_path):
+    """stack.pt stacks its known episodes; it never trained on INSERT, whose insert head it cannot use."""
+    policy = Path(__file__).parents[1] / "bench" / "policies" / "stack.pt"
+    run = lambda *args: subprocess.run([sys.executable, "-m", "trainers.evaluate_tasks", f"checkpoint={policy}", *args,
+                                        f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, timeout=600)
+    out = run("episodes=2", "seed=5000", "tasks=[stack,insert]")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.strip().splitlines()[-3:] == [
+        "task=stack chained_success=1.000 episodes=2 trained=yes",
+        "task=insert chained_success=0.000 episodes=2 trained=no",
+        "mean_chained_success=0.500 tasks=2 unseen_mean=0.000"]
+    refused = run("tasks=[stack,lamps]")
+    assert refused.returncode != 0 and "lamps are not of this policy's world; choose from insert, insert2, stack, tower3" \
+        in refused.stderr
+
+
 def test_evaluate_on_another_task_reuses_the_operators(short_run, tmp_path):
     out = subprocess.run([sys.executable, "-m", "trainers.evaluate", f"checkpoint={short_run}", "task=insert",
                           "episodes=1", "operator_trials=1", f"hydra.run.dir={tmp_path}"], capture_output=True,

@@ -36,6 +36,11 @@ class Trained:
         return self.state["frames"]
 
     @property
+    def tasks(self) -> tuple[str, ...]:
+        """The tasks its training episodes ran."""
+        return (self.config.task.name,)
+
+    @property
     def algorithm(self) -> Algorithm:
         return algorithm(self.config.algo)
 
