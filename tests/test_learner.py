@@ -96,3 +96,14 @@ def test_motion_inputs_false_hides_what_reveals_the_previous_action(algo, hidden
     assert not torch.allclose(learner.actor(obs)[0], learner.actor(kept)[0])
     assert not ignores_motion(make(f"algo={algo}", "learner.motion_inputs=true")[0])
     assert ignores_motion(make(f"algo={algo}")[0]) == hidden_by_default
+
+
+def test_the_learner_does_not_import_the_cube_world():
+    """The learner gets its heads' inputs from the caller; another TorchRL project's world can use it."""
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-c", "import sys, trainers.learner; "
+                          "print(sorted(m for m in sys.modules if m.split('.')[0] in ('envs', 'mani_skill', 'sapien')))"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "[]"
