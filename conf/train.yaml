@@ -11,6 +11,8 @@ defaults:
 algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task
                         # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations);
                         # dagger: the heads act, the scripted operators label what they visit
+task_mix: null          # {stack: 1, insert: 1}: train one set of heads on several tasks of the world, each
+                        # task's share of the frames (the run's task among them; trainers/collectors.py)
 seed: 0
 run_name: ${task.name}-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
 resume: null            # null: a new run (refused where one is); auto: continue the run's checkpoint,

@@ -199,7 +199,7 @@ def test_a_multiprocess_collector_trains_and_checkpoints(tmp_path, kind, overrid
 def test_each_collector_kind_builds_its_torchrl_collector(kind, cls):
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
-    from trainers.train import make_collector
+    from trainers.collectors import make_collector
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=[f"collector.kind={kind}", "collector.workers=1",
                                           "collector.frames_per_batch=4", "collector.warmup_frames=0"])
@@ -213,7 +213,7 @@ def test_each_collector_kind_builds_its_torchrl_collector(kind, cls):
 def test_a_collector_steps_several_envs_in_one_maniskill_env():
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
-    from trainers.train import make_collector
+    from trainers.collectors import make_collector
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["collector.envs=3", "collector.frames_per_batch=6", "collector.warmup_frames=0"])
     collector = make_collector(cfg, None, 0, 6)
@@ -224,6 +224,49 @@ def test_a_collector_steps_several_envs_in_one_maniskill_env():
     assert batch.shape == (3, 2)
     cubes = batch["state", "cube_pos"][:, 0]                       # each env's first state
     assert not torch.allclose(cubes[0], cubes[1]) and not torch.allclose(cubes[1], cubes[2])
+
+
+def test_a_task_mix_trains_one_policy_on_both_tasks_and_evaluates_each(tmp_path):
+    run_dir = tmp_path / "mix"
+    out = subprocess.run(train_cmd(run_dir, "task=insert", "task_mix={insert: 1, stack: 1}", "collector.frames=400",
+                                   "eval.every_frames=400"), capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    names = {m for _, m, _ in metrics(run_dir)}
+    assert {"eval/chained_success", "eval/stack/chained_success"} <= names
+    assert any(m.startswith("eval/success/") for m in names)          # the run's task: its operators alone too
+    assert not any(m.startswith("eval/stack/success/") for m in names)    # the other tasks: chained only
+    seeds = [line for line in (run_dir / "run.txt").read_text().splitlines() if line.startswith("collector_seeds@")]
+    assert seeds == ["collector_seeds@0=0,100000000"]                 # one env per task, seeded apart
+    from envs.features import GOAL_COLUMNS
+    from trainers.trained import Trained
+    trained = Trained.open(run_dir)
+    assert trained.tasks == ("insert", "stack")
+    reads, ops = trained.actor.init_args["head_inputs"][:, GOAL_COLUMNS], trained.env()[1].operators
+    assert reads[ops.index("stack")].all()                 # INSERT alone has no stack to target; STACK has
+    refused = subprocess.run(train_cmd(tmp_path / "no", "task_mix={insert: 1}"), capture_output=True, text=True,
+                             timeout=300)
+    assert refused.returncode != 0 and "leaves out the run's task=stack" in refused.stderr
+
+
+def test_a_mixed_collector_interleaves_its_tasks_by_their_shares():
+    from tensordict import TensorDict
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.collectors import MixedCollector, training_collector
+    batches = lambda name, n: [TensorDict({"task": torch.tensor([name] * 10)}, [10]) for _ in range(n)]
+    mixed = MixedCollector({0: batches(0, 6), 1: batches(1, 2)}, {0: 0.75, 1: 0.25})
+    assert [int(b["task"][0]) for b in mixed] == [0, 1, 0, 0, 0, 1, 0, 0]
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["task_mix={stack: 3, insert: 1}", "collector.frames_per_batch=4",
+                                          "collector.warmup_frames=0"])
+    collector = training_collector(cfg, None, 0, 8)
+    try:
+        assert {name: c.env.base_env.task for name, c in collector.collectors.items()} == {"stack": "stack",
+                                                                                           "insert": "insert"}
+        assert collector.shares == {"stack": 0.75, "insert": 0.25}
+        assert sum(b.numel() for b in collector) == 12                 # 8 of stack, and insert's batch of 4
+    finally:
+        collector.shutdown()
 
 
 def test_unknown_algorithm_is_named(tmp_path):
@@ -244,7 +287,7 @@ def test_runs_notebook_plots_the_short_run(short_run, monkeypatch):
 def test_every_collector_worker_starts_from_its_own_seed():
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
-    from trainers.train import make_collector, worker_seeds
+    from trainers.collectors import make_collector, worker_seeds
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["collector.kind=multisync", "collector.workers=2",
                                           "collector.frames_per_batch=4", "collector.warmup_frames=0"])

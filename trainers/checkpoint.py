@@ -38,7 +38,7 @@ def set_rng_state(state: dict):
 
 HOW_NOT_WHAT = ("learner.threads", "learner.device")    # may change on resume: the same run, run elsewhere
 HOW_LONG = ("collector.frames",)                        # may change on resume: the same run, continued further
-ADDED_SINCE = {"learner.critic_layer_norm": False, "collector.envs": 1}   # options added later: what a checkpoint without one ran
+ADDED_SINCE = {"learner.critic_layer_norm": False, "collector.envs": 1, "task_mix": None}   # options added later: what a checkpoint without one ran
 
 
 def comparable(cfg) -> dict:
@@ -104,8 +104,8 @@ def load(path: Path, cfg=None) -> dict:
     if not isinstance(state, dict) or "config" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not an rlops checkpoint (no config or models in it)")
     for key, value in ADDED_SINCE.items():
-        group, name = key.split(".")
-        state["config"].get(group, {}).setdefault(name, value)
+        *group, name = key.split(".")
+        (state["config"].get(group[0], {}) if group else state["config"]).setdefault(name, value)
     if "actor_args" not in state:      # written before checkpoints kept them: read them off the weights
         state["actor_args"] = actor_args_from_weights(state["models"]["actor"], state["config"]["learner"])
     version = state.get("obs_version", 1)          # checkpoints before the field read version 1

@@ -36,12 +36,11 @@ from pathlib import Path
 import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.data import TensorDictReplayBuffer
 from torchrl.modules import ProbabilisticActor
 from tqdm import tqdm
 
-from envs.factory import CONF_DIR, make_env, planner_config
+from envs.factory import CONF_DIR, load_task, make_env, planner_config
 from envs.features import OPERATOR_OBS_VERSION, head_inputs
 from envs.scripted import ScriptedOperators
 from rlops.modules import operator_policy
@@ -51,6 +50,8 @@ from rlops.symbolic import SymbolicTask
 from rlops.transforms import schedule_of
 from trainers import checkpoint as ckpt, runs
 from trainers.algorithms import Algorithm, algorithm
+from trainers.collectors import (COLLECTORS, check_mix, collector_seeds, env_factory, task_configs,
+                                 training_collector)
 from trainers.dagger import ScriptedLabels
 from trainers.demos import MixedSampler, load_or_collect
 from trainers.evaluate import evaluate_policy
@@ -58,67 +59,30 @@ from trainers.learner import Learner
 from trainers.logs import RunLogger
 from trainers.replay import open_replay, replay_state
 
-COLLECTORS = ("single", "multisync", "async", "ray")
-
-
-def env_factory(cfg, num_envs: int = 1, seed: int = 0, scheduler_cfg=None):
-    env_cfg = OmegaConf.merge(cfg.env, {"num_envs": num_envs})
-    return make_env(cfg.task, env_cfg, scheduler_cfg or cfg.scheduler, cfg.operators, seed=seed)[0]
-
-
 def check_config(cfg):
     """Refuse, before anything is built, what this trainer cannot run."""
-    algorithm(cfg.algo)
+    algo = algorithm(cfg.algo)
     if cfg.collector.kind not in COLLECTORS:
         raise ValueError(f"collector.kind={cfg.collector.kind!r} is unknown; choose one of {', '.join(COLLECTORS)}")
     if cfg.scheduler.name == "learned" and cfg.collector.kind != "single":
         raise ValueError("scheduler=learned keeps its Q-table in the env, so it needs collector.kind=single "
                          f"(got collector.kind={cfg.collector.kind})")
+    check_mix(cfg, algo)
 
 
-WORKER_SEED_STRIDE = 10**7     # worker i's envs are seeded this far apart, so workers never share starts
 DEMO_SEED_OFFSET = 10**6       # the demonstrations' env is seeded apart from the learner's
 
 
-def worker_seeds(cfg, frames: int) -> list[int]:
-    """One seed per env process: the run's seed plus the (online) frame count the collector starts
-    from, then ``WORKER_SEED_STRIDE`` apart per worker; reproducible, and distinct across workers."""
-    workers = 1 if cfg.collector.kind == "single" else cfg.collector.workers
-    return [cfg.seed + frames + WORKER_SEED_STRIDE * i for i in range(workers)]
-
-
-def make_collector(cfg, policy, frames: int, remaining: int):
-    """The configured TorchRL collector, each worker's envs seeded by ``worker_seeds``."""
-    C = cfg.collector
-    makes = [partial(env_factory, cfg, C.envs, seed) for seed in worker_seeds(cfg, frames)]
-    warmup = max(algorithm(cfg.algo).warmup_frames(cfg) - frames, 0)
-    kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
-                  init_random_frames=warmup)
-    if C.kind == "multisync":
-        return MultiSyncCollector(makes, policy, **kwargs)
-    if C.kind == "async":     # the envs step while the learner updates; the acting weights lag one batch
-        return MultiAsyncCollector(makes, policy, **kwargs)
-    if C.kind == "ray":      # synchronous: each batch holds one rollout of every Ray collector
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise ImportError("collector.kind=ray needs Ray: pip install -e '.[ray]'") from None
-        from torchrl.collectors.distributed import RayCollector
-        ray_init = {k: v for k, v in C.ray_init.items() if v is not None}
-        return RayCollector(makes, policy, num_collectors=C.workers, sync=True, collector_class=Collector,
-                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init, **kwargs)
-    return Collector(makes[0], policy, **kwargs)
-
-
-def heads_of(cfg, task) -> tuple[int, torch.Tensor | None]:
+def heads_of(cfg, *tasks) -> tuple[int, torch.Tensor | None]:
     """How many heads the run's algorithm trains, and the observation columns each reads
-    (``envs.features.head_inputs``; the motion columns unless ``learner.motion_inputs`` or the
-    algorithm's default hides them)."""
+    (``envs.features.head_inputs``, over all the tasks it trains on; the motion columns unless
+    ``learner.motion_inputs`` or the algorithm's default hides them)."""
     algo = algorithm(cfg.algo)
     if not algo.per_operator:
         return 1, None
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
-    return len(task.operators), head_inputs(task, motion=motion)
+    masks = torch.stack([head_inputs(task, motion=motion) for task in tasks])
+    return len(tasks[0].operators), masks.any(0)
 
 
 def git_revision() -> str:
@@ -145,7 +109,7 @@ class Run:
     n_step: NStep
     collector: object
     scheduler: object | None              # the env's scheduler, whose learned state a checkpoint keeps
-    eval_env: object                      # chained evaluation: always the planner
+    eval_envs: dict                       # task -> (env, task model): chained evaluation, always the planner
     logger: RunLogger
     learning_starts: int
     frames: int = 0                       # env frames spent, demonstrations counted or not
@@ -161,6 +125,17 @@ class Run:
             state["scheduler"] = self.scheduler.learned_state()
         ckpt.save(self.run_dir, state)
 
+    def evaluate(self) -> dict[str, float]:
+        """Deterministic, fixed seeds: the run's task chained and each operator alone (``eval/...``),
+        then each other task of its mix chained (``eval/<task>/chained_success``)."""
+        E, row = self.cfg.eval, {}
+        for name, (env, model) in self.eval_envs.items():
+            main = name == self.cfg.task.name
+            trials = E.operator_trials if main and self.algo.per_operator else 0    # flat SAC: no operator heads
+            result = evaluate_policy(env, model, self.policy, E.episodes, trials, E.seed)
+            row.update({f"eval/{k}" if main else f"eval/{name}/{k}": v for k, v in result.items()})
+        return row
+
 
 def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = ()) -> Run:
     """Every part of the run from its config, restored from ``state`` (a checkpoint) when resuming."""
@@ -168,7 +143,8 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
     probe, task = make_env(cfg.task, cfg.env, cfg.scheduler, cfg.operators, seed=cfg.seed)
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
-    learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, task))
+    configs = task_configs(cfg)                        # the run's task, then the other tasks of its mix
+    learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, *(load_task(c.task) for c in configs.values())))
     buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
     demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
                              learner.loss.in_keys) if cfg.demos.frames else None)
@@ -184,16 +160,19 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
             buffer.extend(cut)
     policy = operator_policy(learner.acting)
     acting = ScriptedOperators(task, cfg.task.num_cubes) if algo.scripted_acts else policy
-    collector = make_collector(cfg, acting, frames - demo_frames, max(cfg.collector.frames - frames, 0))
+    collector = training_collector(cfg, acting, frames - demo_frames, max(cfg.collector.frames - frames, 0))
     with (run_dir / "run.txt").open("a") as f:      # every collector start, so a resumed run's seeds are known too
-        f.write(f"collector_seeds@{frames}={','.join(map(str, worker_seeds(cfg, frames - demo_frames)))}\n")
-    scheduler = schedule_of(collector.env).scheduler if cfg.collector.kind == "single" else None
+        f.write(f"collector_seeds@{frames}={','.join(map(str, collector_seeds(cfg, frames - demo_frames)))}\n")
+    single = cfg.collector.kind == "single" and len(configs) == 1
+    scheduler = schedule_of(collector.env).scheduler if single else None
+    eval_envs = {name: make_env(c.task, OmegaConf.merge(c.env, {"num_envs": 1}), planner_config(), c.operators,
+                                seed=cfg.eval.seed) for name, c in configs.items()}
     if state is not None and "scheduler" in state:
         scheduler.load_learned_state(state["scheduler"])
     return Run(cfg, run_dir, algo, task, learner, policy, acting,
                ScriptedLabels(task, cfg.task.num_cubes) if algo.scripted_labels else None,
                buffer, MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio), n_step, collector, scheduler,
-               env_factory(cfg, seed=cfg.eval.seed, scheduler_cfg=planner_config()), RunLogger(run_dir, cfg, state, list(tags)),
+               eval_envs, RunLogger(run_dir, cfg, state, list(tags)),
                demo_frames + algo.learning_starts(cfg), frames, updates)
 
 
@@ -247,13 +226,12 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
         row["frames_per_s"] = (run.frames - bar.n) / max(time.time() - t0, 1e-9)
         t0 = time.time()
         if run.frames >= next_eval:
-            trials = E.operator_trials if run.algo.per_operator else 0     # flat SAC has no operator heads
-            latest = evaluate_policy(run.eval_env, run.task, run.policy, E.episodes, trials, E.seed)
-            row.update({f"eval/{k}": v for k, v in latest.items()})
+            latest = run.evaluate()
+            row.update(latest)
             next_eval += E.every_frames
         run.logger.log(run.frames, row)
         bar.update(run.frames - bar.n)
-        bar.set_postfix(fps=f"{row['frames_per_s']:.0f}", chained=f"{latest.get('chained_success', float('nan')):.2f}")
+        bar.set_postfix(fps=f"{row['frames_per_s']:.0f}", chained=f"{latest.get('eval/chained_success', float('nan')):.2f}")
         if run.frames >= next_ckpt:
             run.save()
             next_ckpt += cfg.checkpoint.every_frames

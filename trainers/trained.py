@@ -37,8 +37,8 @@ class Trained:
 
     @property
     def tasks(self) -> tuple[str, ...]:
-        """The tasks its training episodes ran."""
-        return (self.config.task.name,)
+        """The tasks its training episodes ran (``task_mix``, or its task alone)."""
+        return tuple(self.config.get("task_mix") or (self.config.task.name,))
 
     @property
     def algorithm(self) -> Algorithm:
