@@ -318,13 +318,13 @@ def test_a_run_may_resume_with_other_threads_device_or_frames_but_no_other_chang
 def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(tmp_path, monkeypatch):
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
-    from trainers import evaluate
+    from trainers import evaluate, trained
     state = ckpt.load(Path(__file__).parents[1] / "bench" / "policies" / "stack.pt")
     state["config"]["scheduler"] = {"name": "uniform", "period": None}          # as if SAC-U had trained it
     torch.save(state, tmp_path / "uniform.pt")
     used = []
-    real = evaluate.make_env
-    monkeypatch.setattr(evaluate, "make_env", lambda task, env, sched, ops, seed: used.append(sched.name) or
+    real = trained.make_env
+    monkeypatch.setattr(trained, "make_env", lambda task, env, sched, ops, seed: used.append(sched.name) or
                         real(task, env, sched, ops, seed=seed))
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("evaluate", overrides=["episodes=1", "operator_trials=0"])

@@ -106,7 +106,7 @@ def load(path: Path, cfg=None) -> dict:
     for key, value in ADDED_SINCE.items():
         *group, name = key.split(".")
         (state["config"].get(group[0], {}) if group else state["config"]).setdefault(name, value)
-    if "actor_args" not in state:      # written before checkpoints kept them: read them off the weights
+    if "actor_args" not in state and "actor" in state["models"]:   # written before checkpoints kept them
         state["actor_args"] = actor_args_from_weights(state["models"]["actor"], state["config"]["learner"])
     version = state.get("obs_version", 1)          # checkpoints before the field read version 1
     if version != OPERATOR_OBS_VERSION:
