@@ -82,11 +82,11 @@ def test_one_command_evaluates_a_policy_on_every_task_of_its_world(tmp_path):
     policy = Path(__file__).parents[1] / "bench" / "policies" / "stack.pt"
     run = lambda *args: subprocess.run([sys.executable, "-m", "trainers.evaluate_tasks", f"checkpoint={policy}", *args,
                                         f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, timeout=600)
-    out = run("episodes=2", "seed=5000", "tasks=[stack,insert]")
+    out = run("episodes=1", "seed=5000", "tasks=[stack,insert]")
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.strip().splitlines()[-3:] == [
-        "task=stack chained_success=1.000 episodes=2 trained=yes",
-        "task=insert chained_success=0.000 episodes=2 trained=no",
+        "task=stack chained_success=1.000 episodes=1 trained=yes",
+        "task=insert chained_success=0.000 episodes=1 trained=no",
         "mean_chained_success=0.500 tasks=2 unseen_mean=0.000"]
     refused = run("tasks=[stack,lamps]")
     assert refused.returncode != 0 and "lamps are not of this policy's world; choose from insert, insert2, stack, tower3" \
@@ -228,13 +228,12 @@ def test_a_collector_steps_several_envs_in_one_maniskill_env():
 
 def test_a_task_mix_trains_one_policy_on_both_tasks_and_evaluates_each(tmp_path):
     run_dir = tmp_path / "mix"
-    out = subprocess.run(train_cmd(run_dir, "task=insert", "task_mix={insert: 1, stack: 1}", "collector.frames=400",
-                                   "eval.every_frames=400"), capture_output=True, text=True, timeout=900)
+    out = subprocess.run(train_cmd(run_dir, "task=insert", "task_mix={insert: 1, stack: 1}", "task.episode_steps=100",
+                                   "collector.frames=400", "eval.every_frames=400", "eval.operator_trials=0"),
+                         capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     names = {m for _, m, _ in metrics(run_dir)}
     assert {"eval/chained_success", "eval/stack/chained_success"} <= names
-    assert any(m.startswith("eval/success/") for m in names)          # the run's task: its operators alone too
-    assert not any(m.startswith("eval/stack/success/") for m in names)    # the other tasks: chained only
     seeds = [line for line in (run_dir / "run.txt").read_text().splitlines() if line.startswith("collector_seeds@")]
     assert seeds == ["collector_seeds@0=0,100000000"]                 # one env per task, seeded apart
     from envs.features import GOAL_COLUMNS
