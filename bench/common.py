@@ -12,7 +12,7 @@ import statistics
 import sys
 import time
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 
 
 class OptionError(SystemExit):
@@ -77,5 +77,13 @@ def median_seconds_in_turn(steps: list, repeats: int, warmup: int = 3) -> list[f
     return [statistics.median(t) for t in times]
 
 
-def as_dict(cfg: DictConfig) -> dict:
-    return OmegaConf.to_container(cfg, resolve=True)
+def train_or_reuse(cfg, run_dir, skip_train: bool) -> float:
+    """Train ``cfg`` into ``run_dir`` (or, with ``skip_train``, keep the run already there) and return
+    its training wall time in seconds (a kept run's: its first file to its last checkpoint)."""
+    from trainers import checkpoint as ckpt
+    from trainers.train import train
+    if skip_train:
+        return (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
+    with Stopwatch() as training:
+        train(cfg, run_dir)
+    return training.s

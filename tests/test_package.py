@@ -71,17 +71,8 @@ def test_the_installed_wheel_chains_the_lamp_world_and_trains_on_it_outside_the_
     assert ran.stdout.split()[:2] == ["ok", "2"]
 
 
-CONFIG = """
-defaults:
-  - env@env: transformed_env
-  - env@env.base_env: rlops_lamp_world
-  - transform@env.transform: rlops_operators
-  - rlops_scheduler@env.transform.scheduler: planner
-  - network@actor: rlops_multi_head_actor
-  - network@critic: rlops_multi_head_critic
-  - loss@loss: rlops_multi_operator_sac
-  - _self_
-
+# the lamp world's operator env, which every config below composes
+LAMP_ENV = """
 env:
   base_env: {num_envs: 4}
   transform:
@@ -93,7 +84,20 @@ env:
     observation_dim: 2
     hold_steps: {approach: 1, switch: 1}
     scheduler: {timeout: 20}
-actor: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
+"""
+
+CONFIG = """
+defaults:
+  - env@env: transformed_env
+  - env@env.base_env: rlops_lamp_world
+  - transform@env.transform: rlops_operators
+  - rlops_scheduler@env.transform.scheduler: planner
+  - network@actor: rlops_multi_head_actor
+  - network@critic: rlops_multi_head_critic
+  - loss@loss: rlops_multi_operator_sac
+  - _self_
+
+""" + LAMP_ENV + """actor: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
 critic: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
 loss:
   actor: ${actor}
@@ -186,18 +190,7 @@ defaults:
   - loss@loss: rlops_operator_bc
   - _self_
 
-env:
-  base_env: {num_envs: 4}
-  transform:
-    domain: ${lamps:lamps_domain.pddl}
-    problem: ${lamps:lamps_problem.pddl}
-    grounding: rlops.examples.lamp_world.lamp_predicates
-    rewards: rlops.examples.lamp_world.lamp_rewards
-    observation: rlops.examples.lamp_world.lamp_observation
-    observation_dim: 2
-    hold_steps: {approach: 1, switch: 1}
-    scheduler: {timeout: 20}
-actor: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
+""" + LAMP_ENV + """actor: {obs_dim: 2, action_dim: 2, num_operators: 2, hidden: 16}
 loss:
   actor: ${actor}
   margin: 0.01

@@ -144,7 +144,8 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
     obs_dim, act_dim = probe.observation_spec["operator_obs"].shape[-1], probe.action_spec.shape[-1]
     probe.close()
     configs = task_configs(cfg)                        # the run's task, then the other tasks of its mix
-    learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, *(load_task(c.task) for c in configs.values())))
+    others = [load_task(c.task) for c in list(configs.values())[1:]]
+    learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, task, *others))
     buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
     demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
                              learner.loss.in_keys) if cfg.demos.frames else None)

@@ -58,7 +58,8 @@ class Trained:
         """``(env, task model)`` of the trained world: ``task`` a name or a task config (default: the
         trained task as ``conf/task`` defines it, so its own episode length), ``scheduler`` a scheduler
         config (default: the planner). Refuses a task whose domain has other operators than the heads."""
-        task_cfg = task_config(task or self.config.task.name) if task is None or isinstance(task, str) else task
+        task = self.config.task.name if task is None else task
+        task_cfg = task_config(task) if isinstance(task, str) else task
         env_cfg = OmegaConf.merge(self.config.env, {"num_envs": 1, "render": render})
         env, model = make_env(task_cfg, env_cfg, scheduler or planner_config(), self.config.operators, seed=seed)
         if self.algorithm.per_operator and self.actor.num_operators != len(model.operators):

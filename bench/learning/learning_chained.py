@@ -28,11 +28,9 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
-from bench.common import Stopwatch, options
+from bench.common import Stopwatch, options, train_or_reuse
 from envs.factory import CONF_DIR
-from trainers import checkpoint as ckpt
 from trainers.evaluate import evaluate_policy
-from trainers.train import train
 from trainers.trained import Trained
 
 RECORDS = Path(__file__).resolve().parents[1] / "runs"
@@ -67,12 +65,7 @@ def main():
     with open_dict(cfg):
         del cfg.hydra
     run_dir = Path(args.run_dir or f"runs/bench_chained/{name}")
-    if args.skip_train:
-        train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
-    else:
-        with Stopwatch() as training:
-            train(cfg, run_dir)
-        train_s = training.s
+    train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
     cfg, state = trained.config, trained.state
     env, task_model = trained.env(seed=args.eval_seed)

@@ -16,11 +16,9 @@ import torch
 from hydra import compose, initialize_config_dir
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from bench.common import Stopwatch, options
+from bench.common import Stopwatch, options, train_or_reuse
 from envs.factory import CONF_DIR
 from rlops.evaluation import single_operator_trial
-from trainers import checkpoint as ckpt
-from trainers.train import train
 from trainers.trained import Trained
 
 RECIPE = ["experiment=stack_rl", "eval.every_frames=1000000", "logging.wandb_mode=offline"]
@@ -32,12 +30,7 @@ def main():
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=[*RECIPE, f"collector.frames={args.frames}", *overrides])
     run_dir = Path(args.run_dir or f"runs/bench_learning/reach-s{cfg.seed}-{args.frames}")
-    if args.skip_train:   # wall time of the earlier training: its first file to its last checkpoint
-        train_s = (run_dir / ckpt.CHECKPOINT).stat().st_mtime - (run_dir / "run.txt").stat().st_mtime
-    else:
-        with Stopwatch() as training:
-            train(cfg, run_dir)
-        train_s = training.s
+    train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
     env, task = trained.env(cfg.task, cfg.scheduler, seed=cfg.eval.seed)
     td = env.reset()
