@@ -187,3 +187,12 @@ def test_an_unknown_experiment_is_refused_with_the_known_ones():
     assert out.returncode != 0
     assert "Could not find 'experiment/stak_rl'" in out.stderr
     assert all(name in out.stderr for name in ("stack_rl", "stack_demos", "insert_demos"))
+
+
+def test_a_benchmark_names_its_run_as_trainers_train_would():
+    from trainers.runs import compose_run
+    cfg, name = compose_run(["experiment=stack_rl", "seed=2", "learner.threads=1"])
+    assert (name, cfg.seed, cfg.learner.threads) == ("stack_rl-planner-sacx-s2", 2, 1)
+    assert "hydra" not in cfg
+    _, name = compose_run(["experiment=stack_rl", "collector.frames=100"])
+    assert name == "stack_rl-planner-sacx-s0_collector.frames=100"

@@ -16,9 +16,11 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import OmegaConf
+from omegaconf import OmegaConf, open_dict
 
+from envs.factory import CONF_DIR
 from trainers import checkpoint as ckpt
 
 FINISHED = "finished"
@@ -35,6 +37,18 @@ def _suffix(override_dirname: str) -> str:
 
 
 OmegaConf.register_new_resolver("rlops.suffix", _suffix, replace=True)     # used by conf/train.yaml's hydra dirs
+
+
+def compose_run(overrides: list[str]):
+    """The training config of ``overrides`` outside ``@hydra.main`` (a benchmark's own runs), and the
+    name ``python -m trainers.train <overrides>`` gives its run: ``(cfg, name)``, ``cfg`` without
+    its ``hydra`` node."""
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=overrides, return_hydra_config=True)
+    name = Path(cfg.hydra.run.dir).name
+    with open_dict(cfg):
+        del cfg.hydra
+    return cfg, name
 
 
 class RunExistsError(RuntimeError):

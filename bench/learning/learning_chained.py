@@ -25,12 +25,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-from omegaconf import open_dict
-
 from bench.common import Stopwatch, options, train_or_reuse
-from envs.factory import CONF_DIR
 from trainers.evaluate import evaluate_policy
+from trainers.runs import compose_run
 from trainers.trained import Trained
 
 RECORDS = Path(__file__).resolve().parents[1] / "runs"
@@ -59,11 +56,7 @@ def main():
     # eval_seed: the first evaluation seed (training uses others)
     args, overrides = options(__doc__, {"episodes": 50, "trials": 20, "eval_seed": 5000, "run_dir": None,
                                         "skip_train": False, "record": True}, passthrough=True)
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=experiment_overrides(overrides), return_hydra_config=True)
-    name = Path(cfg.hydra.run.dir).name       # what trainers.train would name it: run_name + other overrides
-    with open_dict(cfg):
-        del cfg.hydra
+    cfg, name = compose_run(experiment_overrides(overrides))
     run_dir = Path(args.run_dir or f"runs/bench_chained/{name}")
     train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
