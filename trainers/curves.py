@@ -35,3 +35,78 @@ def plot_success(runs: dict[str, Path], title: str = ""):
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def wall_seconds(df: pd.DataFrame) -> pd.Series:
+    """Seconds of training (updates and in-training evaluation included) up to each logged frame
+    count, summed from each batch's ``frames_per_s``: a resumed run's restarts cost nothing."""
+    fps = df["frames_per_s"].dropna()
+    frames = pd.Series(fps.index, index=fps.index)
+    return (frames.diff().fillna(frames.iloc[0]) / fps).cumsum()
+
+
+def frames_to(df: pd.DataFrame, metric: str, level: float = 0.9) -> float:
+    """The first logged frame count where ``metric`` reached ``level``; NaN where it never did."""
+    s = df[metric].dropna() if metric in df else pd.Series(dtype=float)
+    reached = s.index[s.values >= level]
+    return float(reached[0]) if len(reached) else float("nan")
+
+
+def seed_runs(records: Path, experiment: str) -> dict[str, dict[int, Path]]:
+    """Recorded runs of one experiment over seeds, by ``<scheduler> <algo>`` then seed: the
+    directories named ``<experiment>-<scheduler>-<algo>-s<seed>`` exactly (a run with other
+    overrides is another recipe)."""
+    groups: dict[str, dict[int, Path]] = {}
+    for d in sorted(Path(records).glob(f"{experiment}-*-*-s*")):
+        parts = d.name[len(experiment) + 1:].split("-")
+        if len(parts) == 3 and parts[2][1:].isdigit() and (d / "metrics.csv").exists():
+            groups.setdefault(f"{parts[0]} {parts[1]}", {})[int(parts[2][1:])] = d
+    return groups
+
+
+def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], level: float = 0.9) -> pd.DataFrame:
+    """Per group and metric: frames (and training seconds) to ``level``, the mean over the seeds that
+    reached it, each seed's frames, and how many of the seeds reached it."""
+    rows = []
+    for group, seeds in groups.items():
+        runs = {s: load_run(d) for s, d in sorted(seeds.items())}
+        for metric in metrics:
+            frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
+            wall = {s: wall_seconds(df).asof(f) if f == f else float("nan")
+                    for (s, df), f in zip(runs.items(), frames.values())}
+            reached = [f for f in frames.values() if f == f]
+            rows.append({"group": group, "metric": metric.split("/")[-1], "reached": f"{len(reached)}/{len(frames)}",
+                         "mean_frames": pd.Series(list(frames.values())).mean(),
+                         "mean_wall_s": pd.Series(list(wall.values())).mean(),
+                         "frames_per_seed": " ".join(f"s{s}:{f:.0f}" if f == f else f"s{s}:never"
+                                                     for s, f in frames.items())})
+    return pd.DataFrame(rows)
+
+
+def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], title: str = ""):
+    """One panel per metric: each group's mean over its seeds against frames, the band its lowest
+    and highest seed."""
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3 * len(metrics), 2.9), sharey=True, squeeze=False)
+    for i, (group, seeds) in enumerate(groups.items()):
+        runs = [load_run(d) for _, d in sorted(seeds.items())]
+        for ax, metric in zip(axes[0], metrics):
+            curves = pd.concat([df[metric].dropna() for df in runs if metric in df], axis=1)
+            if curves.empty:
+                continue
+            x = curves.index / 1000
+            ax.plot(x, curves.mean(axis=1), marker="o", markersize=2.5, color=f"C{i}",
+                    label=f"{group} ({curves.shape[1]} seeds)")
+            ax.fill_between(x, curves.min(axis=1), curves.max(axis=1), color=f"C{i}", alpha=0.15)
+    for ax, metric in zip(axes[0], metrics):
+        name = metric.split("/")[-1]
+        ax.set_title("chained" if name == "chained_success" else f"{name} alone", fontsize=9)
+        ax.set_xlabel("k frames", fontsize=8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success (mean; band: min-max over seeds)", fontsize=8)
+    axes[0][-1].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

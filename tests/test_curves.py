@@ -1,0 +1,45 @@
+"""The scheduler comparison's numbers (trainers.curves) and its notebook, on recorded runs."""
+from pathlib import Path
+
+import pandas as pd
+
+from trainers.curves import frames_to_table, seed_runs
+
+ROOT = Path(__file__).parents[1]
+
+
+def record(root: Path, name: str, reach: dict[int, float], fps: float = 100.0):
+    d = root / name
+    d.mkdir(parents=True)
+    rows = [(f, "frames_per_s", fps) for f in range(500, max(reach) + 1, 500)]
+    rows += [(f, "eval/success/reach", v) for f, v in reach.items()]
+    pd.DataFrame(rows, columns=["frames", "metric", "value"]).to_csv(d / "metrics.csv", index=False)
+
+
+def test_frames_to_ninety_percent_per_scheduler_over_seeds(tmp_path):
+    record(tmp_path, "scheduler_easy-planner-sacx-s0", {5000: 0.5, 10000: 0.95, 15000: 0.8})
+    record(tmp_path, "scheduler_easy-planner-sacx-s1", {5000: 0.9, 10000: 1.0}, fps=50.0)
+    record(tmp_path, "scheduler_easy-weighted-sacx-s0", {5000: 0.1, 10000: 0.85})
+    record(tmp_path, "scheduler_easy-planner-sacx-s0_collector.frames=100", {5000: 1.0})   # another recipe
+    record(tmp_path, "stack_rl-planner-sacx-s0", {5000: 1.0})                              # another experiment
+    groups = seed_runs(tmp_path, "scheduler_easy")
+    assert {g: sorted(s) for g, s in groups.items()} == {"planner sacx": [0, 1], "weighted sacx": [0]}
+    table = frames_to_table(groups, ["eval/success/reach"]).set_index("group")
+    assert table.loc["planner sacx", "reached"] == "2/2"
+    assert table.loc["planner sacx", "mean_frames"] == 7500.0
+    assert table.loc["planner sacx", "frames_per_seed"] == "s0:10000 s1:5000"
+    assert table.loc["planner sacx", "mean_wall_s"] == (10000 / 100 + 5000 / 50) / 2
+    assert table.loc["weighted sacx", "reached"] == "0/1"
+    assert pd.isna(table.loc["weighted sacx", "mean_frames"])
+
+
+def test_scheduler_notebook_draws_its_figures_from_the_committed_runs(tmp_path, monkeypatch):
+    import nbformat
+    from nbclient import NotebookClient
+    monkeypatch.setenv("RLOPS_FIGURES", str(tmp_path))
+    nb = nbformat.read(ROOT / "notebooks" / "scheduler_comparison.ipynb", as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}}).execute()
+    records = ROOT / "bench" / "runs"
+    expected = {"scheduler_easy.png": seed_runs(records, "scheduler_easy"), "scheduler_hard.png": seed_runs(records, "stack_rl")}
+    assert {p.name for p in tmp_path.glob("*.png")} == {name for name, groups in expected.items() if groups}
+    assert expected["scheduler_hard.png"]        # the planner's stack_rl seeds are committed
