@@ -8,9 +8,11 @@ speed drifts by more than most changes gain.
 """
 from __future__ import annotations
 
+import shutil
 import statistics
 import sys
 import time
+from pathlib import Path
 
 from omegaconf import OmegaConf
 
@@ -87,3 +89,18 @@ def train_or_reuse(cfg, run_dir, skip_train: bool) -> float:
     with Stopwatch() as training:
         train(cfg, run_dir)
     return training.s
+
+
+RECORDS = Path(__file__).resolve().parent / "runs"
+RECORDED_FILES = ("config.yaml", "run.txt", "metrics.csv")
+
+
+def record(run_dir: Path, lines: list[str]) -> Path:
+    """Copy a finished run's small files and its final evaluation (``lines``, as
+    ``evaluation.txt``) to ``bench/runs/<run name>/``: curves and tables redraw without ``runs/``."""
+    out = RECORDS / Path(run_dir).name
+    out.mkdir(parents=True, exist_ok=True)
+    for name in RECORDED_FILES:
+        shutil.copy2(Path(run_dir) / name, out / name)
+    (out / "evaluation.txt").write_text("\n".join(lines) + "\n")
+    return out

@@ -22,17 +22,12 @@ evaluation saying where it stopped. Last line: ``chained_success=<x> frames=<n> 
 """
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
-from bench.common import Stopwatch, options, train_or_reuse
+from bench.common import Stopwatch, options, record, train_or_reuse
 from trainers.evaluate import evaluate_policy
 from trainers.runs import compose_run
 from trainers.trained import Trained
-
-RECORDS = Path(__file__).resolve().parents[1] / "runs"
-RECORDED_FILES = ("config.yaml", "run.txt", "metrics.csv")
-
 
 def experiment_overrides(overrides: list[str]) -> list[str]:
     """The overrides with an ``experiment=`` first: the one given, else ``<task>_demos``."""
@@ -40,16 +35,6 @@ def experiment_overrides(overrides: list[str]) -> list[str]:
         return overrides
     task = next((o.split("=", 1)[1] for o in overrides if o.startswith("task=")), "stack")
     return [f"experiment={task}_demos", *overrides]
-
-
-def record(run_dir: Path, lines: list[str]) -> Path:
-    """Copy a finished run's small files and its final evaluation to ``bench/runs/<name>/``."""
-    out = RECORDS / run_dir.name
-    out.mkdir(parents=True, exist_ok=True)
-    for name in RECORDED_FILES:
-        shutil.copy2(run_dir / name, out / name)
-    (out / "evaluation.txt").write_text("\n".join(lines) + "\n")
-    return out
 
 
 def main():
