@@ -75,6 +75,7 @@ def test_the_committed_stack_policy_chains_its_known_episodes(tmp_path):
     policy = Path(__file__).parents[1] / "bench" / "policies" / "stack.pt"
     lines = evaluate_lines(policy, tmp_path, "episodes=3", "operator_trials=0", "seed=5000")
     assert lines[-1] == "chained_success=1.000"
+    assert {"chained_runs/reach=1.000", "chained_runs/stack=1.000"} <= set(lines)    # each at its first try
 
 
 def test_one_command_evaluates_a_policy_on_every_task_of_its_world(tmp_path):

@@ -21,15 +21,18 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from envs.factory import CONF_DIR
 from rlops.evaluation import single_operator_trial
+from rlops.stats import OperatorStats
 from trainers.trained import Trained
 
 
 @torch.no_grad()
 def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed: int,
                     frames: list | None = None) -> dict[str, float]:
-    """Chained success over ``episodes`` and each operator's success over ``operator_trials``."""
+    """Chained success over ``episodes`` and each operator's success over ``operator_trials``; also
+    how many times per chained episode the planner started each operator (``chained_runs/<op>``):
+    a chain retries an operator whose run failed, a trial (Algorithm 2) runs it once."""
     env.set_seed(seed)
-    wins = 0
+    wins, stats = 0, OperatorStats(task.operators)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for ep in range(episodes):
             td = env.reset()
@@ -37,11 +40,14 @@ def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed
                 if frames is not None and ep == 0:
                     frames.append(env.base_env.render().numpy())
                 td = env.step(policy(td))
+                stats.update(td["operator"][:1], td["sched_steps"][:1] == 0, td["next", "operator_success"][:1])
                 if td["next", "done"][0]:
                     break
                 td = env.step_mdp(td)
+            stats.close()
             wins += bool(td["next", "terminated"][0])
         out = {"chained_success": wins / max(episodes, 1)}
+        out.update({f"chained_runs/{name}": s["runs"] / episodes for name, s in stats.summary().items() if s["runs"]})
         for k, name in enumerate(task.operators):
             trials = [single_operator_trial(env, policy, k) for _ in range(operator_trials)]
             trials = [t for t in trials if t is not None]
