@@ -24,9 +24,9 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from envs import constants as C
-from envs.tray import GOALS
+from envs.tray import GOALS, env_id
 
-TASK_IDS = {goal: f"Tray{goal.capitalize()}-v1" for goal in GOALS}
+TASK_IDS = {goal: env_id(goal) for goal in GOALS}
 
 
 class _OnceOnly(logging.Filter):
@@ -56,7 +56,7 @@ def blown_up(state: TensorDictBase) -> torch.Tensor:
 
 
 class ManiSkillEnv(EnvBase):
-    """TorchRL env over the tray tasks (``task`` in ``stack, insert, tower3, insert2``)."""
+    """TorchRL env over the tray tasks (``task``: a goal of ``envs.tray.GOALS``)."""
 
     def __init__(self, task: str = "stack", num_envs: int = 1, backend: str = "cpu",
                  num_cubes: int | None = None, episode_steps: int | None = None,

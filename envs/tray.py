@@ -61,7 +61,13 @@ SPAWN_MIN_SEPARATION = 0.085
 
 CONTACT_FORCE = 1e-3                   # N: any touching pair
 
-GOALS = ("stack", "insert", "tower3", "insert2")
+# goal -> (cubes it needs, its episode steps, the towers built at reset as (upper, lower) cube pairs).
+# The last two serve a mix of training tasks (issue 22): stack onto a raised base, and a placement
+# that follows a stack, so the operators meet a tower beside the cube they work on.
+GOALS = {"stack": (2, 360, ()), "insert": (1, 360, ()), "tower3": (3, 630, ()), "insert2": (2, 630, ()),
+         "stack_raised": (3, 360, ((1, 2),)), "stack_insert": (3, 630, ())}
+TOWER_GAP = 0.0005      # m: an upper cube built at reset starts this far above its base, and settles on it
+TOWER_CLEARANCE = (0.08, 0.02)   # m: a TCP start this close to a tower in xy starts this far above its top
 
 
 class PandaTray(Panda):
@@ -106,7 +112,8 @@ class TrayCubesEnv(BaseEnv):
     """Panda, tray with two slots, ``num_cubes`` cubes; ``goal`` names the task's success test.
 
     Randomisation: cube xy (rejection-sampled off the slots and apart), cube yaw within
-    +-``yaw_range_deg``, TCP start xy in the workspace and height 5 to 14.5 cm, gripper open.
+    +-``yaw_range_deg``, TCP start xy in the workspace and height 5 to 14.5 cm, gripper open. A
+    goal's towers (``GOALS``) start built: the upper cube on its base, aligned with it.
     """
 
     SUPPORTED_ROBOTS = ["panda_tray"]
@@ -116,7 +123,7 @@ class TrayCubesEnv(BaseEnv):
                  control_mode="pd_ee_clamped_pos", **kwargs):
         if goal not in GOALS:
             raise ValueError(f"unknown goal {goal!r}; known goals: {', '.join(GOALS)}")
-        need = {"stack": 2, "insert": 1, "tower3": 3, "insert2": 2}[goal]
+        need, _, self.towers = GOALS[goal]
         if not 1 <= int(num_cubes) <= 3:
             raise ValueError(f"num_cubes={num_cubes} is out of range: the tray holds 1 to 3 cubes")
         if num_cubes < need:
@@ -212,8 +219,12 @@ class TrayCubesEnv(BaseEnv):
         n = len(env_idx)
         xy = np.stack([self._sample_cube_xy(rng[i]) for i in range(n)])        # [n, N, 2]
         yaw = rng.uniform(-self.yaw_range, self.yaw_range, size=(self.num_cubes,))  # [n, N]
+        z = np.full((n, self.num_cubes), CUBE_HALF)
+        for upper, lower in self.towers:
+            xy[:, upper], yaw[:, upper] = xy[:, lower], yaw[:, lower]
+            z[:, upper] = z[:, lower] + 2 * CUBE_HALF + TOWER_GAP
         for k, cube in enumerate(self.cubes):
-            p = np.concatenate([xy[:, k], np.full((n, 1), CUBE_HALF)], axis=1)
+            p = np.concatenate([xy[:, k], z[:, k:k + 1]], axis=1)
             q = np.stack([np.cos(yaw[:, k] / 2), 0 * yaw[:, k], 0 * yaw[:, k], np.sin(yaw[:, k] / 2)], 1)
             cube.set_pose(Pose.create_from_pq(torch.tensor(p, dtype=torch.float32),
                                               torch.tensor(q, dtype=torch.float32)))
@@ -222,8 +233,17 @@ class TrayCubesEnv(BaseEnv):
         lo, hi = np.array(WORKSPACE_LOW), np.array(WORKSPACE_HIGH)
         start = np.concatenate([rng.uniform(lo[:2], hi[:2], size=(2,)),
                                 rng.uniform(*EE_START_HEIGHT, size=(1,))], axis=1)
+        for i in range(n):          # open fingers started inside a tower would knock it down
+            while self._in_a_tower(start[i], xy[i], z[i]):
+                start[i] = np.concatenate([rng[i].uniform(lo[:2], hi[:2]), rng[i].uniform(*EE_START_HEIGHT, size=1)])
         self.agent.robot.set_qpos(torch.tensor(self._ik_start_qpos(start), dtype=torch.float32))
         self.agent.robot.set_qvel(torch.zeros(n, self.agent.robot.max_dof))
+
+    def _in_a_tower(self, tcp: np.ndarray, xy: np.ndarray, z: np.ndarray) -> bool:
+        """Whether a TCP start is within ``TOWER_CLEARANCE`` of a tower built at reset."""
+        near, above = TOWER_CLEARANCE
+        return any(np.linalg.norm(tcp[:2] - xy[lower]) < near and tcp[2] < z[upper] + CUBE_HALF + above
+                   for upper, lower in self.towers)
 
     def _sample_cube_xy(self, rng) -> np.ndarray:
         slots = np.array(SLOT_CENTRES)
@@ -381,7 +401,11 @@ def goal_success(goal: str, s: dict[str, torch.Tensor]) -> torch.Tensor:
         return on_top(s, 0, 1)
     if goal == "tower3":
         return on_top(s, 0, 1) & on_top(s, 1, 2)
+    if goal == "stack_raised":
+        return on_top(s, 0, 1)
     seat = s["cube_seated"]
+    if goal == "stack_insert":
+        return on_top(s, 0, 1) & seat[:, 2, 0]
     if goal == "insert":
         return seat[:, 0, 0]
     return (seat[:, 0, 0] & seat[:, 1, 1]) | (seat[:, 0, 1] & seat[:, 1, 0])
@@ -411,6 +435,11 @@ def seated(s) -> torch.Tensor:
     return centred & down & (flat & free)[:, :, None]
 
 
-for _goal, _n, _steps in (("stack", 2, 360), ("insert", 1, 360), ("tower3", 3, 630), ("insert2", 2, 630)):
-    register_env(f"Tray{_goal.capitalize()}-v1", max_episode_steps=_steps, goal=_goal, num_cubes=_n)(
-        type(f"Tray{_goal.capitalize()}Env", (TrayCubesEnv,), {}))
+def env_id(goal: str) -> str:
+    """ManiSkill's id of a goal's task: ``stack_raised`` -> ``TrayStackRaised-v1``."""
+    return f"Tray{''.join(part.capitalize() for part in goal.split('_'))}-v1"
+
+
+for _goal, (_n, _steps, _) in GOALS.items():
+    register_env(env_id(_goal), max_episode_steps=_steps, goal=_goal, num_cubes=_n)(
+        type(env_id(_goal).removesuffix("-v1") + "Env", (TrayCubesEnv,), {}))

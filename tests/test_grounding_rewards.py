@@ -36,6 +36,17 @@ def test_cube_on_cube(make_operator_env):
     assert "onTable(cube0)" not in held and "onTop(cube1,cube0)" not in held
 
 
+def test_a_goals_tower_starts_built(make_operator_env):
+    """STACK_RAISED resets with cube1 on cube2, aligned, and its grounding says so once it has settled."""
+    env, task = make_operator_env("stack_raised", seed=3)
+    for _ in range(2):
+        td = settle(env, env.reset(), steps=3)
+        pos = td["state", "cube_pos"][0]
+        assert (pos[1, :2] - pos[2, :2]).norm() < 1e-3 and abs(pos[1, 2] - 3 * CUBE_HALF) < 1e-3
+        held = atoms(task, td)
+        assert {"onTop(cube1,cube2)", "onTable(cube0)", "onTable(cube2)"} <= held and "onTable(cube1)" not in held
+
+
 def test_cube_in_slot(make_operator_env):
     env, task = make_operator_env("insert2")
     td = env.reset()
