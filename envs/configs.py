@@ -17,6 +17,7 @@ class TrayEnvConfig(EnvConfig):
     num_envs: int = 1
     seed: int = 0
     rewards: str = "rlops"           # rlops | paper
+    undo_penalty: float = 0.0        # per other cube an operator moves off a cube or out of a slot
     _target_: str = "envs.factory.tray_env"
 
 

@@ -83,13 +83,26 @@ def _graded_let_go(table: dict) -> dict:
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
-            "e11", "e12", "penalties", "knocked_extra")
+            "e11", "e12", "penalties", "knocked_extra", "undone")
+
+
+def resting(s) -> torch.Tensor:
+    """bool ``[B, N]``: each cube rests where a goal may want it, on another cube (touching, centred,
+    a cube height up, off the tray) or seated in a slot; fingers on it or not."""
+    d = s["cube_pos"][:, :, None] - s["cube_pos"][:, None]                       # [B, N, N]: cube i - cube j
+    on = s["contact_cube_cube"] & (d[..., 2] > C.ON_TOP_DZ) & (d[..., :2].norm(dim=-1) < C.ON_TOP_XY)
+    return (on.any(-1) & ~s["contact_cube_tray"]) | s["cube_seated"].any(-1)
 
 
 class CubeRewards:
+    """``undo_penalty``: what every operator loses for each cube other than its bound one that stops
+    resting on a cube or in a slot in the step (``resting``), a frame condition the PDDL operators
+    state (reach, lift, stack do not delete another block's onTop or inSlot) and Table III leaves out:
+    reach's reward does not care that the open fingers around a cube it just stacked sweep it off the
+    tower on the way to the next cube (bench/diagnostics/chain_failures.py on TOWER3). 0: Table III's."""
     OPERATORS = tuple(TABLE_III)
 
-    def __init__(self, task, num_cubes: int, rewards: str = "rlops"):
+    def __init__(self, task, num_cubes: int, rewards: str = "rlops", undo_penalty: float = 0.0):
         if rewards not in REWARDS:
             raise ValueError(f"env.rewards={rewards!r} is unknown; choose one of {', '.join(REWARDS)}")
         table = REWARDS[rewards]
@@ -103,6 +116,7 @@ class CubeRewards:
         # mixing matrix [elements, operators]: reward = elements @ mix
         self.mix = torch.tensor([[float(e in table[o] or e == "penalties") for o in self.operators]
                                  for e in ELEMENTS])
+        self.mix[ELEMENTS.index("undone")] = -float(undo_penalty)
 
     def __call__(self, td: TensorDictBase, next_td: TensorDictBase):
         s, a = next_td["state"], td["action"]
@@ -137,6 +151,8 @@ class CubeRewards:
         base_z = s["cube_pos"][rows, base_idx, 2]
         knocked = (onto_cube & ((base_z - CUBE_HALF).abs() > BASE_REST_TOL)
                    & ~s["contact_cube_cube"][rows, base_idx].any(-1)).float()
+        others = torch.arange(N, device=dev) != bound.unsqueeze(-1)                # [B, N]
+        undone = (resting(before) & ~resting(s) & others).sum(-1).float()
         opens, closes = grip > 0, grip < 0
         fingers = s["finger_open"]
         elements = torch.stack([
@@ -155,6 +171,7 @@ class CubeRewards:
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
+            undone,                                                                     # x -undo_penalty, all
         ], -1)
         near = (d_ee < 0.1) & (tcp_speed < 0.08)
         success = {

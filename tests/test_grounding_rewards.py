@@ -236,6 +236,27 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
         CubeRewards(task, 2, "table4")
 
 
+def test_every_operator_pays_for_a_placement_it_undoes_but_its_own_cube(make_operator_env):
+    """undo_penalty: cube0 came off cube1 in the step; each operator bound to cube1 loses it, one bound
+    to cube0 (whose placement it is working on) does not, and without the penalty nobody does."""
+    from envs.rewards import CubeRewards
+    env, task = make_operator_env("stack")
+    td = settle(env, env.reset(), steps=2)
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    stacked = td.clone()
+    stacked["state", "cube_pos"][0, 0] = stacked["state", "cube_pos"][0, 1] + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    stacked["state", "contact_cube_cube"][0, 0, 1] = stacked["state", "contact_cube_cube"][0, 1, 0] = True
+    stacked["state", "contact_cube_tray"][0, 0] = False
+    stacked["action"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
+    knocked = td.clone()                                       # the next state: both cubes on the tray
+    for block, penalised in ((c1, True), (c0, False)):
+        stacked["binding"] = torch.tensor([[g, block, -1]])
+        plain, undo = CubeRewards(task, 2, "rlops")(stacked, knocked)[0], CubeRewards(task, 2, "rlops", 5.0)(stacked, knocked)[0]
+        assert torch.allclose(plain - undo, torch.full_like(plain, 5.0 if penalised else 0.0)), block
+    kept = CubeRewards(task, 2, "rlops", 5.0)(stacked, stacked)[0]     # still stacked: nothing undone
+    assert torch.allclose(kept, CubeRewards(task, 2, "rlops")(stacked, stacked)[0])
+
+
 def test_toward_scores_the_cubes_approach_to_its_goal_not_its_speed(make_operator_env):
     """rlops_toward: stack scores TOWARD per metre its cube came closer to its goal in the step
     (e12) instead of e8's speed in any direction; insert adds e12; the other operators are unchanged."""

@@ -89,12 +89,15 @@ def check_mix(cfg, algo):
 
 
 def task_configs(cfg) -> dict[str, object]:
-    """The run's config for each task it trains on: the task as ``conf/task`` defines it, at the run's
-    training episode length, its envs seeded ``TASK_SEED_STRIDE`` apart (the run's task: ``cfg``)."""
-    out = {}
+    """The run's config for each task it trains on: the task as ``conf/task`` defines it, its episodes
+    cut to the fraction of its own length the run's task trains at (STACK at 180 of its 360 steps:
+    STACK_INSERT at 315 of 630, room for its two placements), its envs seeded ``TASK_SEED_STRIDE``
+    apart (the run's task: ``cfg``)."""
+    out, fraction = {}, cfg.task.episode_steps / task_config(cfg.task.name).episode_steps
     for j, name in enumerate(shares(cfg)):
+        own = task_config(name)
         task = cfg.task if name == cfg.task.name else OmegaConf.merge(
-            task_config(name), {"episode_steps": cfg.task.episode_steps})
+            own, {"episode_steps": max(1, round(own.episode_steps * fraction))})
         out[name] = cfg if j == 0 else OmegaConf.merge(cfg, {"task": task, "seed": cfg.seed + j * TASK_SEED_STRIDE})
     return out
 

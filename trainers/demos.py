@@ -35,7 +35,8 @@ class DemoError(ValueError):
 
 def _meta(cfg, obs_dim: int) -> dict:
     return {"task": cfg.task.name, "scheduler": cfg.scheduler.name, "obs_dim": int(obs_dim),
-            "obs_version": OPERATOR_OBS_VERSION, "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards}
+            "obs_version": OPERATOR_OBS_VERSION, "n_step": int(cfg.learner.n_step), "rewards": cfg.env.rewards,
+            "undo_penalty": float(cfg.env.undo_penalty)}
 
 
 def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
@@ -47,7 +48,7 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
     path = Path(D.path) if D.path else run_dir / "demos"
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(D.frames))
     if (path / META).is_file():
-        meta = json.loads((path / META).read_text())
+        meta = {"undo_penalty": 0.0, **json.loads((path / META).read_text())}     # written before it existed
         want = _meta(cfg, obs_dim)
         diff = {k: (meta.get(k), v) for k, v in want.items() if meta.get(k) != v}
         if diff:

@@ -4,3 +4,4 @@ num_envs: 1
 yaw_range_deg: 15.0     # cube spawn yaw range (+-); see docs/architecture.md, "Slots and insertion"
 render: false
 rewards: rlops           # rlops | paper (Table III as published); envs/rewards.py says what differs
+undo_penalty: 0.0       # every operator's loss per other cube it moves off a cube or out of a slot (envs/rewards.py)
