@@ -104,3 +104,14 @@ def test_scripted_labels_replace_the_acted_actions(make_operator_env):
     labels = ScriptedLabels(task, 2)(rollout.clone())["action"]
     expert = ScriptedOperators(task, 2)(rollout.reshape(-1).clone())["action"].reshape(labels.shape)
     assert torch.equal(labels, expert) and not torch.equal(labels, rollout["action"])
+
+
+def test_a_task_mix_demonstrates_each_task_in_its_share(tmp_path):
+    from trainers.demos import load_or_collect
+    from trainers.runs import compose_run
+    cfg, _ = compose_run(["demos=scripted", "demos.frames=40", "task_mix={stack: 3, insert: 1}",
+                          "collector.frames_per_batch=10", "task.episode_steps=20"])
+    demos = load_or_collect(cfg, 34, tmp_path, ["action", "operator"])
+    meta = {t: json.loads((tmp_path / "demos" / t / "demos.json").read_text()) for t in ("stack", "insert")}
+    assert {t: (m["task"], m["frames"]) for t, m in meta.items()} == {"stack": ("stack", 30), "insert": ("insert", 10)}
+    assert len(demos) == 40 and {"action", "operator"} <= set(demos[:40].keys())

@@ -13,6 +13,7 @@ on them with its own reward, as on its own data. The buffer is written under the
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 
 import torch
@@ -22,9 +23,13 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
+from envs.factory import load_task
 from envs.features import OPERATOR_OBS_VERSION
 from envs.scripted import ScriptedOperators
 from rlops.nstep import NStep
+from trainers.collectors import env_factory, shares, task_configs
+
+DEMO_SEED_OFFSET = 10**6       # the demonstrations' env is seeded apart from the learner's
 
 META = "demos.json"
 
@@ -39,14 +44,28 @@ def _meta(cfg, obs_dim: int) -> dict:
             "undo_penalty": float(cfg.env.undo_penalty)}
 
 
-def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
-                    keys: list[NestedKey]) -> TensorDictReplayBuffer:
+def load_or_collect(cfg, obs_dim: int, run_dir: Path, keys: list[NestedKey]) -> TensorDictReplayBuffer:
     """The run's demonstration buffer of ``keys`` (what its loss reads): loaded from ``demos.path``
     or the run directory if it is there (a resumed run keeps its demonstrations), else collected
-    now and saved under the run whole (so that runs of other algorithms may reuse it)."""
+    now and saved under the run whole (so that runs of other algorithms may reuse it). A task mix
+    demonstrates each task in its share of ``demos.frames``, with that task's scripted operators,
+    in ``demos/<task>/``."""
     D = cfg.demos
-    path = Path(D.path) if D.path else run_dir / "demos"
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(D.frames))
+    root = Path(D.path) if D.path else run_dir / "demos"
+    configs, share = task_configs(cfg), shares(cfg)
+    parts = [_load_or_collect_task(c, obs_dim, root if len(configs) == 1 else root / name,
+                                   D.frames if len(configs) == 1 else max(1, round(share[name] * D.frames)))
+             for name, c in configs.items()]
+    kept = TensorDictReplayBuffer(storage=LazyTensorStorage(sum(len(b) for b in parts)))
+    for buffer in parts:                # tasks' states differ in shape (cube count): hold what the loss reads
+        kept.extend(buffer[: len(buffer)].select(*keys, strict=False))
+    return kept
+
+
+def _load_or_collect_task(cfg, obs_dim: int, path: Path, frames: int) -> TensorDictReplayBuffer:
+    """One task's demonstrations, ``frames`` of them, whole: loaded from ``path`` or collected there."""
+    D = cfg.demos
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames))
     if (path / META).is_file():
         meta = {"undo_penalty": 0.0, **json.loads((path / META).read_text())}     # written before it existed
         want = _meta(cfg, obs_dim)
@@ -56,14 +75,16 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
                             + ", ".join(f"{k}: theirs {a!r}, this run {b!r}" for k, (a, b) in diff.items())
                             + "; drop demos.path to collect new ones")
         buffer.loads(path)
-        return _keeping(buffer, keys)
+        return buffer
     if D.path:
-        raise DemoError(f"demos.path={D.path} holds no demonstrations ({META} missing); "
+        raise DemoError(f"demos.path={D.path} holds no demonstrations ({path / META} missing); "
                         "point it at the demos/ folder of an earlier run, or drop it to collect new ones")
-    collector = Collector(env_factory, ScriptedOperators(task, cfg.task.num_cubes),
-                          frames_per_batch=cfg.collector.frames_per_batch, total_frames=D.frames)
+    task = load_task(cfg.task)
+    collector = Collector(partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET),
+                          ScriptedOperators(task, cfg.task.num_cubes),
+                          frames_per_batch=cfg.collector.frames_per_batch, total_frames=frames)
     n_step, episodes, wins = NStep(cfg.learner.n_step, cfg.learner.gamma), 0, 0
-    with tqdm(total=D.frames, desc="demonstrations", unit="frame") as bar:
+    with tqdm(total=frames, desc=f"demonstrations ({cfg.task.name})", unit="frame") as bar:
         for batch in collector:
             episodes += int(batch["next", "done"].sum())
             wins += int(batch["next", "terminated"].sum())
@@ -75,15 +96,9 @@ def load_or_collect(cfg, env_factory, task, obs_dim: int, run_dir: Path,
     meta = {**_meta(cfg, obs_dim), "frames": len(buffer), "episodes": episodes,
             "task_success": wins / max(episodes, 1)}
     (path / META).write_text(json.dumps(meta, indent=1))
-    tqdm.write(f"demonstrations: {len(buffer)} frames, {episodes} episodes, task success {meta['task_success']:.2f}")
-    return _keeping(buffer, keys)
-
-
-def _keeping(buffer: TensorDictReplayBuffer, keys: list[NestedKey]) -> TensorDictReplayBuffer:
-    """A copy of ``buffer`` in memory with ``keys`` only: sampling gathers those alone."""
-    kept = TensorDictReplayBuffer(storage=LazyTensorStorage(len(buffer)))
-    kept.extend(buffer[: len(buffer)].select(*keys, strict=False))
-    return kept
+    tqdm.write(f"demonstrations ({cfg.task.name}): {len(buffer)} frames, {episodes} episodes, "
+               f"task success {meta['task_success']:.2f}")
+    return buffer
 
 
 class MixedSampler:

@@ -30,7 +30,6 @@ from __future__ import annotations
 import subprocess
 import time
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
 import hydra
@@ -50,7 +49,7 @@ from rlops.symbolic import SymbolicTask
 from rlops.transforms import schedule_of
 from trainers import checkpoint as ckpt, runs
 from trainers.algorithms import Algorithm, algorithm
-from trainers.collectors import (COLLECTORS, check_mix, collector_seeds, env_factory, task_configs,
+from trainers.collectors import (COLLECTORS, check_mix, collector_seeds, task_configs,
                                  training_collector)
 from trainers.dagger import ScriptedLabels
 from trainers.demos import MixedSampler, load_or_collect
@@ -70,7 +69,6 @@ def check_config(cfg):
     check_mix(cfg, algo)
 
 
-DEMO_SEED_OFFSET = 10**6       # the demonstrations' env is seeded apart from the learner's
 
 
 def heads_of(cfg, *tasks) -> tuple[int, torch.Tensor | None]:
@@ -147,8 +145,7 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
     others = [load_task(c.task) for c in list(configs.values())[1:]]
     learner = Learner(L, algo, obs_dim, act_dim, *heads_of(cfg, task, *others))
     buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
-    demos = (load_or_collect(cfg, partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET), task, obs_dim, run_dir,
-                             learner.loss.in_keys) if cfg.demos.frames else None)
+    demos = load_or_collect(cfg, obs_dim, run_dir, learner.loss.in_keys) if cfg.demos.frames else None
     demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
     n_step, frames, updates = NStep(L.n_step, L.gamma), demo_frames, 0
     if state is not None:
