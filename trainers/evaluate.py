@@ -28,7 +28,8 @@ from trainers.trained import Trained
 @torch.no_grad()
 def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed: int,
                     frames: list | None = None) -> dict[str, float]:
-    """Chained success over ``episodes`` and each operator's success over ``operator_trials``; also
+    """Chained success over ``episodes`` and each operator's success over its trials (``trials/<op>``
+    of ``operator_trials`` began: the others never reached the operator's preconditions); also
     how many times per chained episode the planner started each operator (``chained_runs/<op>``):
     a chain retries an operator whose run failed, a trial (Algorithm 2) runs it once."""
     env.set_seed(seed)
@@ -51,8 +52,8 @@ def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed
         for k, name in enumerate(task.operators):
             trials = [single_operator_trial(env, policy, k) for _ in range(operator_trials)]
             trials = [t for t in trials if t is not None]
-            if trials:
-                out[f"success/{name}"] = sum(trials) / len(trials)
+            if trials:           # a trial whose operator never became applicable does not count
+                out[f"success/{name}"], out[f"trials/{name}"] = sum(trials) / len(trials), len(trials)
     return out
 
 

@@ -3,8 +3,10 @@ deterministic, the run's evaluation settings) and write them as a run's ``metric
 ``out``, so ``trainers.curves`` / ``bench/learning/plot_curves.py`` plot the curve.
 
     python bench/diagnostics/evaluate_snapshots.py snapshots=runs/<run>/snapshots out=runs/<run>_reeval
+    python bench/diagnostics/evaluate_snapshots.py ... episodes=20 trials=20    # more than the run's own
 
-Every ``*.pt`` in ``snapshots`` is one checkpoint of the run.
+Every ``*.pt`` in ``snapshots`` is one checkpoint of the run. ``episodes`` and ``trials`` default to
+the run's ``eval.episodes`` and ``eval.operator_trials``.
 """
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from trainers.trained import Trained
 
 
 def main():
-    args = options(__doc__, {"snapshots": None, "out": None})
+    args = options(__doc__, {"snapshots": None, "out": None, "episodes": None, "trials": None})
     paths = sorted(Path(args.snapshots).glob("*.pt")) if args.snapshots else []
     if not paths or args.out is None:
         raise SystemExit(f"snapshots=<a directory of checkpoints> (found none in {args.snapshots}) and out=<dir> "
@@ -31,8 +33,8 @@ def main():
         w = csv.writer(f)
         w.writerow(["frames", "metric", "value"])
         for snapshot in snapshots:
-            result = evaluate_policy(env, task, snapshot.policy(), cfg.eval.episodes, cfg.eval.operator_trials,
-                                     cfg.eval.seed)
+            result = evaluate_policy(env, task, snapshot.policy(), args.episodes or cfg.eval.episodes,
+                                     args.trials or cfg.eval.operator_trials, cfg.eval.seed)
             w.writerows([snapshot.frames, f"eval/{k}", v] for k, v in result.items())
             f.flush()
             print(f"frames={snapshot.frames} " + " ".join(f"{k}={v:.2f}" for k, v in result.items()))
