@@ -37,9 +37,10 @@ def test_cube_on_cube(make_operator_env):
 
 
 def test_a_goals_tower_starts_built(make_operator_env):
-    """STACK_RAISED resets with cube1 on cube2, aligned, and its grounding says so once it has settled."""
+    """STACK_RAISED resets with cube1 on cube2, aligned, and its grounding says so once it has settled
+    (seed 3's third start put the open fingers inside the tower before TCP starts kept clear of it)."""
     env, task = make_operator_env("stack_raised", seed=3)
-    for _ in range(2):
+    for _ in range(3):
         td = settle(env, env.reset(), steps=3)
         pos = td["state", "cube_pos"][0]
         assert (pos[1, :2] - pos[2, :2]).norm() < 1e-3 and abs(pos[1, 2] - 3 * CUBE_HALF) < 1e-3

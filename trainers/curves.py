@@ -72,13 +72,13 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
         runs = {s: load_run(d) for s, d in sorted(seeds.items())}
         for metric in metrics:
             frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
-            wall = {s: wall_seconds(df).asof(f) if f == f else float("nan")
-                    for (s, df), f in zip(runs.items(), frames.values())}
-            reached = [f for f in frames.values() if f == f]
+            wall = {s: wall_seconds(df).asof(frames[s]) if pd.notna(frames[s]) else float("nan")
+                    for s, df in runs.items()}
+            reached = [f for f in frames.values() if pd.notna(f)]
             rows.append({"group": group, "metric": metric.split("/")[-1], "reached": f"{len(reached)}/{len(frames)}",
                          "mean_frames": pd.Series(list(frames.values())).mean(),
                          "mean_wall_s": pd.Series(list(wall.values())).mean(),
-                         "frames_per_seed": " ".join(f"s{s}:{f:.0f}" if f == f else f"s{s}:never"
+                         "frames_per_seed": " ".join(f"s{s}:{f:.0f}" if pd.notna(f) else f"s{s}:never"
                                                      for s, f in frames.items())})
     return pd.DataFrame(rows)
 

@@ -69,8 +69,6 @@ def check_config(cfg):
     check_mix(cfg, algo)
 
 
-
-
 def heads_of(cfg, *tasks) -> tuple[int, torch.Tensor | None]:
     """How many heads the run's algorithm trains, and the observation columns each reads
     (``envs.features.head_inputs``, over all the tasks it trains on; the motion columns unless

@@ -27,14 +27,15 @@ def main():
     snapshots = sorted((Trained.open(p) for p in paths), key=lambda t: t.frames)
     cfg = snapshots[0].config
     env, task = snapshots[0].env(cfg.task, seed=cfg.eval.seed)      # the run's in-training evaluation
+    episodes = cfg.eval.episodes if args.episodes is None else args.episodes
+    trials = cfg.eval.operator_trials if args.trials is None else args.trials
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with (out / "metrics.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["frames", "metric", "value"])
         for snapshot in snapshots:
-            result = evaluate_policy(env, task, snapshot.policy(), args.episodes or cfg.eval.episodes,
-                                     args.trials or cfg.eval.operator_trials, cfg.eval.seed)
+            result = evaluate_policy(env, task, snapshot.policy(), episodes, trials, cfg.eval.seed)
             w.writerows([snapshot.frames, f"eval/{k}", v] for k, v in result.items())
             f.flush()
             print(f"frames={snapshot.frames} " + " ".join(f"{k}={v:.2f}" for k, v in result.items()))

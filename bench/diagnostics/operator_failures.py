@@ -31,13 +31,15 @@ class Recorder:
 
 
 class LearnedFor:
-    """The learned head for operator ``op``, the scripted operators for the others."""
+    """The learned heads for operator ``ops`` (an index, or a set of them), the scripted operators
+    for the others."""
 
-    def __init__(self, op: int, learned, scripted):
-        self.op, self.learned, self.scripted = op, learned, scripted
+    def __init__(self, ops: int | set[int], learned, scripted):
+        self.ops = torch.tensor(sorted({ops} if isinstance(ops, int) else ops), dtype=torch.long)
+        self.learned, self.scripted = learned, scripted
 
     def __call__(self, td):
-        mine = td["operator"].reshape(-1) == self.op
+        mine = torch.isin(td["operator"].reshape(-1), self.ops)
         if not mine.any():
             return self.scripted(td)
         action = self.learned(td.clone())["action"]
