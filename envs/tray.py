@@ -405,7 +405,7 @@ def goal_success(goal: str, s: dict[str, torch.Tensor]) -> torch.Tensor:
         return on_top(s, 0, 1)
     seat = s["cube_seated"]
     if goal == "stack_insert":
-        return on_top(s, 0, 1) & seat[:, 2, 0]
+        return on_top(s, 0, 1) & seat[:, 2, 1]
     if goal == "insert":
         return seat[:, 0, 0]
     return (seat[:, 0, 0] & seat[:, 1, 1]) | (seat[:, 0, 1] & seat[:, 1, 0])

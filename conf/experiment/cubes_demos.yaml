@@ -10,4 +10,5 @@ run_name: cubes_demos-${scheduler.name}-${algo}-s${seed}
 task_mix: {stack: 2, insert: 1, stack_raised: 1, stack_insert: 1}
 env: {undo_penalty: 5.0}
 demos: {frames: 40000}
-collector: {frames: 250000}
+collector: {frames: 200000}     # 40 k scripted + 160 k own frames: one session beside another run
+eval: {every_frames: 50000}     # each point chains all four training tasks
