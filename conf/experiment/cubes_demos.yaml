@@ -10,5 +10,5 @@ run_name: cubes_demos-${scheduler.name}-${algo}-s${seed}
 task_mix: {stack: 2, insert: 1, stack_raised: 1, stack_insert: 1}
 env: {undo_penalty: 5.0}
 demos: {frames: 40000}
-collector: {frames: 200000}     # 40 k scripted + 160 k own frames: one session beside another run
+collector: {frames: 200000}     # 40 k scripted + 160 k own: about 95 min alone at 2 threads (seed 0: 140 k own in 4692 s)
 eval: {every_frames: 50000}     # each point chains all four training tasks
