@@ -8,11 +8,11 @@ from trainers.curves import frames_to_table, seed_runs
 ROOT = Path(__file__).parents[1]
 
 
-def record(root: Path, name: str, reach: dict[int, float], fps: float = 100.0):
+def record(root: Path, name: str, reach: dict[int, float], fps: float = 100.0, metric: str = "eval/success/reach"):
     d = root / name
     d.mkdir(parents=True)
     rows = [(f, "frames_per_s", fps) for f in range(500, max(reach) + 1, 500)]
-    rows += [(f, "eval/success/reach", v) for f, v in reach.items()]
+    rows += [(f, metric, v) for f, v in reach.items()]
     pd.DataFrame(rows, columns=["frames", "metric", "value"]).to_csv(d / "metrics.csv", index=False)
 
 
@@ -22,9 +22,11 @@ def test_frames_to_ninety_percent_per_scheduler_over_seeds(tmp_path):
     record(tmp_path, "scheduler_easy-weighted-sacx-s0", {5000: 0.1, 10000: 0.85})
     record(tmp_path, "scheduler_easy-planner-sacx-s0_collector.frames=100", {5000: 1.0})   # another recipe
     record(tmp_path, "stack_rl-planner-sacx-s0", {5000: 1.0})                              # another experiment
+    record(tmp_path, "scheduler_easy-planner-sac-s0", {5000: 0.0}, metric="eval/chained_success")  # flat SAC
     groups = seed_runs(tmp_path, "scheduler_easy")
-    assert {g: sorted(s) for g, s in groups.items()} == {"planner sacx": [0, 1], "weighted sacx": [0]}
+    assert {g: sorted(s) for g, s in groups.items()} == {"planner sacx": [0, 1], "weighted sacx": [0], "planner sac": [0]}
     table = frames_to_table(groups, ["eval/success/reach"]).set_index("group")
+    assert "planner sac" not in table.index          # never evaluated alone, so no "never reached" row
     assert table.loc["planner sacx", "reached"] == "2/2"
     assert table.loc["planner sacx", "mean_frames"] == 7500.0
     assert table.loc["planner sacx", "frames_per_seed"] == "s0:10000 s1:5000"

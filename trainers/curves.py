@@ -71,6 +71,8 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
     for group, seeds in groups.items():
         runs = {s: load_run(d) for s, d in sorted(seeds.items())}
         for metric in metrics:
+            if not any(metric in df for df in runs.values()):
+                continue        # never evaluated (flat SAC has no operator heads): not a "never reached"
             frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
             wall = {s: wall_seconds(df).asof(frames[s]) if pd.notna(frames[s]) else float("nan")
                     for s, df in runs.items()}
@@ -91,9 +93,10 @@ def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], titl
     for i, (group, seeds) in enumerate(groups.items()):
         runs = [load_run(d) for _, d in sorted(seeds.items())]
         for ax, metric in zip(axes[0], metrics):
-            curves = pd.concat([df[metric].dropna() for df in runs if metric in df], axis=1)
-            if curves.empty:
-                continue
+            logged = [df[metric].dropna() for df in runs if metric in df]
+            if not logged or all(c.empty for c in logged):
+                continue        # no seed of this group evaluates it (flat SAC: no operator heads)
+            curves = pd.concat(logged, axis=1)
             x = curves.index / 1000
             ax.plot(x, curves.mean(axis=1), marker="o", markersize=2.5, color=f"C{i}",
                     label=f"{group} ({curves.shape[1]} seeds)")
