@@ -25,6 +25,7 @@ BASE_REST_TOL = 0.005   # base block knocked off its rest height by more than th
 PLACED = 5.0            # e11: the cube rests where it goes, released (above any held state's total)
 DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, centred, lands on it if let go
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
+WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -79,11 +80,24 @@ def _graded_let_go(table: dict) -> dict:
     return {**table, "stack": tuple("e1_graded_let_go" if e == "e1_release" else e for e in table["stack"])}
 
 
+def _withdraw(table: dict) -> dict:
+    """Once its cube rests where it goes, released, stack and insert score the arm rising clear of it
+    (e13, up to ``WITHDRAWN`` above the cube's centre) instead of the TCP's nearness to it (e3, e4,
+    which then stop counting). Under e3 and e4 the placed optimum keeps the open fingers around the
+    cube, and the next operator's reach, which does not see that cube, sweeps it off its base: on
+    TOWER3 the reach after a learned stack undid the placement 29 times in 8 episodes, none after the
+    scripted stack, which rises after letting go (bench/RESULTS.md, "One set of operators")."""
+    swap = {"e3": "e3_until_placed", "e4": "e4_until_placed"}
+    return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in ("stack", "insert")}}
+
+
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
-           "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS))}
-ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e4", "e5", "e6", "e7", "e8", "e9", "e10",
-            "e11", "e12", "penalties", "knocked_extra", "undone")
+           "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),
+           "rlops_withdraw": _withdraw(RLOPS)}
+ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
+            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "penalties",
+            "knocked_extra", "undone")
 
 
 def resting(s) -> torch.Tensor:
@@ -155,20 +169,23 @@ class CubeRewards:
         undone = (resting(before) & ~resting(s) & others).sum(-1).float()
         opens, closes = grip > 0, grip < 0
         fingers = s["finger_open"]
+        done = stacked | seated
+        at_block, nearness = SPARSE * (d_ee < NEAR_BLOCK).float(), 1 - torch.tanh(10 * d_ee)
         elements = torch.stack([
             opens.float(), closes.float(), (opens == placed).float(), (opens & placed).float(),   # e1 (5 uses)
             drop_zone * (grip + 1) / 2,
             -0.1 * a_norm,                                                              # e2
-            SPARSE * (d_ee < NEAR_BLOCK).float(),                                       # e3
-            1 - torch.tanh(10 * d_ee),                                                  # e4
+            at_block, at_block * ~done,                                                 # e3, until placed
+            nearness, nearness * ~done,                                                 # e4, until placed
             ((fingers > C.GRIP_OK[0]) & (fingers < C.GRIP_OK[1])).all(-1).float(),      # e5
             (h / 0.08).clamp(max=SPARSE),                                               # e6
             SPARSE * (h > C.LIFTED_HEIGHT).float(),                                     # e7
             5 * speed * (d_ee < MOVE_NEAR).float(),                                     # e8
             -0.1 * acc.clamp(max=SPARSE),                                               # e9
             (1 - torch.tanh(10 * d_goal)) * has_tgt.float(),                            # e10
-            PLACED * (stacked | seated).float(),                                        # e11
+            PLACED * done.float(),                                                      # e11
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
+            SPARSE * ((s["tcp_pos"][:, 2] - cube[:, 2]) / WITHDRAWN).clamp(0, 1) * done,  # e13
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all

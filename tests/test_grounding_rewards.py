@@ -237,6 +237,32 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
         CubeRewards(task, 2, "table4")
 
 
+def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_env):
+    """rlops_withdraw: placed and released, stack scores the TCP 3 cm over the cube's centre above the
+    open fingers left around it (rlops the reverse: e3 and e4 pay nearness); unplaced, nothing changes."""
+    from envs.rewards import SPARSE, WITHDRAWN, CubeRewards
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    k = task.operators.index("stack")
+    around = td.clone()                                  # on top, released, the open fingers at its sides
+    around["state", "cube_pos"][0, 0] = around["state", "cube_pos"][0, 1] + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    around["state", "tcp_pos"][0] = around["state", "cube_pos"][0, 0]
+    around["state", "contact_cube_cube"][0, 0, 1] = around["state", "contact_cube_cube"][0, 1, 0] = True
+    around["state", "contact_cube_tray"][0, 0] = False
+    around["state", "finger_open"][0] = torch.tensor([1.0, 1.0])
+    around["action"], around["binding"] = torch.tensor([[0.0, 0.0, 1.0, 1.0]]), torch.tensor([[g, c0, c1]])
+    clear = around.clone()
+    clear["state", "tcp_pos"][0, 2] += WITHDRAWN
+    score = lambda fn, td: fn(td, td)[0][0, k].item()
+    plain, withdraw = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_withdraw")
+    assert score(plain, around) > score(plain, clear)
+    assert score(withdraw, clear) - score(withdraw, around) == pytest.approx(SPARSE, abs=1e-4)
+    held = around.clone()                                # the same pose still gripped: not placed yet
+    held["state", "contact_cube_finger"][0, 0] = True
+    assert score(withdraw, held) == pytest.approx(score(plain, held), abs=1e-4)
+
+
 def test_every_operator_pays_for_a_placement_it_undoes_but_its_own_cube(make_operator_env):
     """undo_penalty: cube0 came off cube1 in the step; each operator bound to cube1 loses it, one bound
     to cube0 (whose placement it is working on) does not, and without the penalty nobody does."""

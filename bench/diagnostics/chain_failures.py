@@ -1,38 +1,53 @@
 """Why a chain fails: chained episodes of a learned policy on a task, logged operator by operator
 (each run's binding, steps and whether its success test held) with every goal atom it undid, then
 the same starts again with one operator at a time given to the scripted operator: the swap that
-mends the chain names the operator that breaks it.
+mends the chain names the operator that breaks it. Each variant also reports how far above its cube's
+top the TCP was when a stack or insert handed over to the next operator (``clearance``, cm): fingers
+left around a placed cube are what the next reach sweeps it away with.
 
     python bench/diagnostics/chain_failures.py checkpoint=bench/policies/stack_rl.pt task=tower3 episodes=10 seed=6000
     python bench/diagnostics/chain_failures.py ... "swaps=[stack,reach]" log=false   # chosen swaps, summary only
 
 ``swaps`` (default: every operator the learned chain ran) lists the operators tried scripted one at a
 time; ``scripted`` and ``learned`` (every operator) are always run. Last line per variant:
-``<variant> chained_success=<x> undone=<goal atoms undone, by the operator running> ended_in=<...>``.
+``<variant> chained_success=<x> undone=<goal atoms undone, by the operator running> ended_in=<...>
+clearance_cm=<median>/<share under 1 cm>``.
 """
 from __future__ import annotations
 
 from collections import Counter
 
+import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from bench.common import options
 from bench.diagnostics.operator_failures import LearnedFor
+from envs.grounding import CubeBinding
 from envs.scripted import ScriptedOperators
+from envs.tray import CUBE_HALF
 from trainers.trained import Trained
+
+
+PLACING = ("stack", "insert")
 
 
 def episode(env, task, policy):
     """One chained episode: (success, [[operator, its objects, steps, success held], ...], undone
-    goal atoms [(step, atom, operator running)], the operator running at the end)."""
+    goal atoms [(step, atom, operator running)], the operator running at the end, the TCP's height
+    above the placed cube's top at each handover after a stack or insert, in cm)."""
     goal_atoms = task.mask(task.goal[0][0])            # the goal's first conjunction, its positive atoms
     names, objects = task.atom_names(), [*task.objects, ""]      # a binding's last index: unbound
-    runs, undone, last = [], [], None
+    cube_of = CubeBinding(task, env.base_env.num_cubes)
+    runs, undone, last, clearances, placing = [], [], None, [], None
     td = env.reset()
     for t in range(env.base_env.episode_steps):
         td = env.step(policy(td))
         op = int(td["operator"][0])
         if td["sched_steps"][0] == 0 or not runs:
+            if runs and runs[-1][0] in PLACING and runs[-1][3]:    # placed; td["state"]: where the next one starts
+                s = td["state"]
+                clearances.append(100 * float(s["tcp_pos"][0, 2] - s["cube_pos"][0, placing, 2] - CUBE_HALF))
+            placing = int(cube_of(td["binding"])[0][0])
             bound = [objects[i] for i in td["binding"][0, 1:].tolist() if objects[i]]
             runs.append([task.operators[op], ">".join(bound), 0, False])
         runs[-1][2] += 1
@@ -44,7 +59,7 @@ def episode(env, task, policy):
         if td["next", "done"][0]:
             break
         td = env.step_mdp(td)
-    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else ""
+    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else "", clearances
 
 
 def describe(runs) -> str:
@@ -72,15 +87,18 @@ def main():
             summaries[f"scripted_{op}"] = variant(f"scripted_{op}", {task.operators.index(op)})
     env.close()
     for name, s in summaries.items():
-        print(f"{name} chained_success={s['success']:.3f} undone={dict(s['undone'])} ended_in={dict(s['ended'])}")
+        c = torch.tensor(s["clearance"] or [float("nan")])
+        print(f"{name} chained_success={s['success']:.3f} undone={dict(s['undone'])} ended_in={dict(s['ended'])} "
+              f"clearance_cm={c.median():.1f}/{(c < 1).float().mean():.2f} (n={len(s['clearance'])})")
 
 
 def run_variant(env, task, policy, args, label: str) -> dict:
     """``args.episodes`` chained episodes from the same starts; prints each where ``args.log``."""
     env.set_seed(args.seed)
-    wins, undone, ended, ran = 0, Counter(), Counter(), []
+    wins, undone, ended, ran, clearance = 0, Counter(), Counter(), [], []
     for ep in range(args.episodes):
-        ok, runs, lost, last = episode(env, task, policy)
+        ok, runs, lost, last, cleared = episode(env, task, policy)
+        clearance += cleared
         wins += ok
         undone.update(f"{atom} in {op}" for _, atom, op in lost)
         if not ok:
@@ -89,8 +107,10 @@ def run_variant(env, task, policy, args, label: str) -> dict:
         if args.log:
             events = "; ".join(f"t={t} lost {atom} during {op}" for t, atom, op in lost)
             print(f"[{label}] ep {ep} {'OK  ' if ok else 'FAIL'} {describe(runs)}"
-                  + (f" | {events}" if events else ""))
-    return {"success": wins / max(args.episodes, 1), "undone": undone, "ended": ended, "ran": ran}
+                  + (f" | {events}" if events else "")
+                  + (f" | clearance {' '.join(f'{c:.1f}' for c in cleared)} cm" if cleared else ""))
+    return {"success": wins / max(args.episodes, 1), "undone": undone, "ended": ended, "ran": ran,
+            "clearance": clearance}
 
 
 if __name__ == "__main__":
