@@ -11,7 +11,7 @@ left around a placed cube are what the next reach sweeps it away with.
 ``swaps`` (default: every operator the learned chain ran) lists the operators tried scripted one at a
 time; ``scripted`` and ``learned`` (every operator) are always run. Last line per variant:
 ``<variant> chained_success=<x> undone=<goal atoms undone, by the operator running> ended_in=<...>
-clearance_cm=<median>/<share under 1 cm>``.
+clearance_cm=<median>/<share with the TCP below the cube's top>``.
 """
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ def main():
     for name, s in summaries.items():
         c = torch.tensor(s["clearance"] or [float("nan")])
         print(f"{name} chained_success={s['success']:.3f} undone={dict(s['undone'])} ended_in={dict(s['ended'])} "
-              f"clearance_cm={c.median():.1f}/{(c < 1).float().mean():.2f} (n={len(s['clearance'])})")
+              f"clearance_cm={c.median():.1f}/{(c < 0).float().mean():.2f} (n={len(s['clearance'])})")
 
 
 def run_variant(env, task, policy, args, label: str) -> dict:
