@@ -3,7 +3,8 @@
 the same starts again with one operator at a time given to the scripted operator: the swap that
 mends the chain names the operator that breaks it. Each variant also reports how far above its cube's
 top the TCP was when a stack or insert handed over to the next operator (``clearance``, cm): fingers
-left around a placed cube are what the next reach sweeps it away with.
+left around a placed cube are what the next reach sweeps it away with; and, after a stack, how far the
+placed cube sits off its base's centre (``offset``, mm): an off-centre tower is the easier knocked.
 
     python bench/diagnostics/chain_failures.py checkpoint=bench/policies/stack_rl.pt task=tower3 episodes=10 seed=6000
     python bench/diagnostics/chain_failures.py ... "swaps=[stack,reach]" log=false   # chosen swaps, summary only
@@ -11,10 +12,11 @@ left around a placed cube are what the next reach sweeps it away with.
 ``swaps`` (default: every operator the learned chain ran) lists the operators tried scripted one at a
 time; ``scripted`` and ``learned`` (every operator) are always run. Last line per variant:
 ``<variant> chained_success=<x> undone=<goal atoms undone, by the operator running> ended_in=<...>
-clearance_cm=<median>/<share with the TCP below the cube's top>``.
+clearance_cm=<median>/<share with the TCP below the cube's top> offset_mm=<median>``.
 """
 from __future__ import annotations
 
+import math
 from collections import Counter
 
 import torch
@@ -33,12 +35,13 @@ PLACING = ("stack", "insert")
 
 def episode(env, task, policy):
     """One chained episode: (success, [[operator, its objects, steps, success held], ...], undone
-    goal atoms [(step, atom, operator running)], the operator running at the end, the TCP's height
-    above the placed cube's top at each handover after a stack or insert, in cm)."""
+    goal atoms [(step, atom, operator running)], the operator running at the end, and at each handover
+    after a stack or insert (the TCP's height over the placed cube's top in cm, the cube's offset from
+    its base's centre in mm, nan in a slot))."""
     goal_atoms = task.mask(task.goal[0][0])            # the goal's first conjunction, its positive atoms
     names, objects = task.atom_names(), [*task.objects, ""]      # a binding's last index: unbound
     cube_of = CubeBinding(task, env.base_env.num_cubes)
-    runs, undone, last, clearances, placing = [], [], None, [], None
+    runs, undone, last, handovers, placing, base = [], [], None, [], None, None
     td = env.reset()
     for t in range(env.base_env.episode_steps):
         td = env.step(policy(td))
@@ -46,8 +49,11 @@ def episode(env, task, policy):
         if td["sched_steps"][0] == 0 or not runs:
             if runs and runs[-1][0] in PLACING and runs[-1][3]:    # placed; td["state"]: where the next one starts
                 s = td["state"]
-                clearances.append(100 * float(s["tcp_pos"][0, 2] - s["cube_pos"][0, placing, 2] - CUBE_HALF))
-            placing = int(cube_of(td["binding"])[0][0])
+                cube = s["cube_pos"][0, placing]
+                onto_cube = 0 <= base < s["cube_pos"].shape[1]                  # not a slot
+                off = (cube[:2] - s["cube_pos"][0, base, :2]).norm() if onto_cube else math.nan
+                handovers.append((100 * float(s["tcp_pos"][0, 2] - cube[2] - CUBE_HALF), 1000 * float(off)))
+            placing, base = (int(i[0]) for i in cube_of(td["binding"]))
             bound = [objects[i] for i in td["binding"][0, 1:].tolist() if objects[i]]
             runs.append([task.operators[op], ">".join(bound), 0, False])
         runs[-1][2] += 1
@@ -59,7 +65,7 @@ def episode(env, task, policy):
         if td["next", "done"][0]:
             break
         td = env.step_mdp(td)
-    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else "", clearances
+    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else "", handovers
 
 
 def describe(runs) -> str:
@@ -87,18 +93,19 @@ def main():
             summaries[f"scripted_{op}"] = variant(f"scripted_{op}", {task.operators.index(op)})
     env.close()
     for name, s in summaries.items():
-        c = torch.tensor(s["clearance"] or [float("nan")])
+        c, off = torch.tensor(s["handovers"] or [(math.nan, math.nan)]).T
         print(f"{name} chained_success={s['success']:.3f} undone={dict(s['undone'])} ended_in={dict(s['ended'])} "
-              f"clearance_cm={c.median():.1f}/{(c < 0).float().mean():.2f} (n={len(s['clearance'])})")
+              f"clearance_cm={c.median():.1f}/{(c < 0).float().mean():.2f} offset_mm={off.nanmedian():.1f} "
+              f"(n={len(s['handovers'])})")
 
 
 def run_variant(env, task, policy, args, label: str) -> dict:
     """``args.episodes`` chained episodes from the same starts; prints each where ``args.log``."""
     env.set_seed(args.seed)
-    wins, undone, ended, ran, clearance = 0, Counter(), Counter(), [], []
+    wins, undone, ended, ran, handovers = 0, Counter(), Counter(), [], []
     for ep in range(args.episodes):
-        ok, runs, lost, last, cleared = episode(env, task, policy)
-        clearance += cleared
+        ok, runs, lost, last, handed = episode(env, task, policy)
+        handovers += handed
         wins += ok
         undone.update(f"{atom} in {op}" for _, atom, op in lost)
         if not ok:
@@ -108,9 +115,9 @@ def run_variant(env, task, policy, args, label: str) -> dict:
             events = "; ".join(f"t={t} lost {atom} during {op}" for t, atom, op in lost)
             print(f"[{label}] ep {ep} {'OK  ' if ok else 'FAIL'} {describe(runs)}"
                   + (f" | {events}" if events else "")
-                  + (f" | clearance {' '.join(f'{c:.1f}' for c in cleared)} cm" if cleared else ""))
+                  + (f" | clearance/offset {' '.join(f'{c:.1f}/{o:.0f}' for c, o in handed)} cm/mm" if handed else ""))
     return {"success": wins / max(args.episodes, 1), "undone": undone, "ended": ended, "ran": ran,
-            "clearance": clearance}
+            "handovers": handovers}
 
 
 if __name__ == "__main__":
