@@ -1,4 +1,5 @@
 """Training, resuming and evaluating through the Hydra entry points, on the real simulator."""
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -79,8 +80,11 @@ def test_the_committed_stack_policy_chains_its_known_episodes(tmp_path):
 
 
 def test_one_command_evaluates_a_policy_on_every_task_of_its_world(tmp_path):
-    """stack.pt stacks its known episodes; it never trained on INSERT, whose insert head it cannot use."""
-    policy = Path(__file__).parents[1] / "bench" / "policies" / "stack.pt"
+    """stack.pt stacks its known episodes; it never trained on INSERT, whose insert head it cannot use.
+    Its path holds an ``=``, as a run named by its overrides does: passed as it is, unquoted."""
+    policy = tmp_path / "stack-planner-sacx-s0_env.rewards=rlops" / "stack.pt"
+    policy.parent.mkdir()
+    shutil.copy(Path(__file__).parents[1] / "bench" / "policies" / "stack.pt", policy)
     run = lambda *args: subprocess.run([sys.executable, "-m", "trainers.evaluate_tasks", f"checkpoint={policy}", *args,
                                         f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, timeout=600)
     out = run("episodes=1", "seed=5000", "tasks=[stack,insert]")

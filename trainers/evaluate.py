@@ -10,6 +10,7 @@ Last line: ``chained_success=<x>``.
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import hydra
@@ -22,6 +23,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from envs.factory import CONF_DIR
 from rlops.evaluation import single_operator_trial
 from rlops.stats import OperatorStats
+from trainers.runs import quote_paths
 from trainers.trained import Trained
 
 
@@ -83,4 +85,5 @@ def main(cfg: DictConfig) -> float:
 
 
 if __name__ == "__main__":
+    sys.argv = quote_paths(sys.argv)
     main()

@@ -12,12 +12,14 @@ unseen_mean=<x>`` (the mean over the tasks it never trained on; nan when there a
 from __future__ import annotations
 
 import math
+import sys
 
 import hydra
 from omegaconf import DictConfig
 
 from envs.factory import CONF_DIR, task_config
 from trainers.evaluate import evaluate_policy
+from trainers.runs import quote_paths
 from trainers.trained import Trained
 
 
@@ -55,4 +57,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv = quote_paths(sys.argv)
     main()

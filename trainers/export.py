@@ -5,6 +5,7 @@ loads like a run directory (no critic, optimiser, replay or RNG state).
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import hydra
@@ -13,6 +14,7 @@ from omegaconf import DictConfig
 
 from envs.factory import CONF_DIR
 from trainers import checkpoint as ckpt
+from trainers.runs import quote_paths
 
 
 def export(checkpoint: Path, out: Path) -> Path:
@@ -34,4 +36,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv = quote_paths(sys.argv)
     main()

@@ -38,6 +38,20 @@ def _suffix(override_dirname: str) -> str:
 
 OmegaConf.register_new_resolver("rlops.suffix", _suffix, replace=True)     # used by conf/train.yaml's hydra dirs
 
+PATH_KEYS = ("checkpoint", "out", "resume", "demos.path", "hydra.run.dir", "hydra.sweep.dir")
+
+
+def quote_paths(argv: list[str]) -> list[str]:
+    """``argv`` with each path override whose value holds ``=`` quoted for Hydra: run names carry
+    their overrides (``runs/<name>_env.rewards=rlops_withdraw``), which Hydra's grammar would refuse
+    unquoted ("mismatched input '='"), so a run directory is passed as it is printed."""
+    def quoted(arg: str) -> str:
+        key, sep, value = arg.partition("=")
+        if sep and key.lstrip("+~") in PATH_KEYS and "=" in value and value[:1] not in "'\"" and "'" not in value:
+            return f"{key}='{value}'"
+        return arg
+    return [argv[0], *map(quoted, argv[1:])]
+
 
 def compose_run(overrides: list[str]):
     """The training config of ``overrides`` outside ``@hydra.main`` (a benchmark's own runs), and the

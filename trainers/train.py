@@ -28,6 +28,7 @@ buffer of scripted-operator episodes sampled into every batch (``trainers.demos`
 from __future__ import annotations
 
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -246,4 +247,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv = runs.quote_paths(sys.argv)
     main()
