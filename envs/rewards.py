@@ -86,7 +86,8 @@ def _withdraw(table: dict) -> dict:
     which then stop counting). Under e3 and e4 the placed optimum keeps the open fingers around the
     cube, and the next operator's reach, which does not see that cube, sweeps it off its base: on
     TOWER3 the reach after a learned stack undid the placement 29 times in 8 episodes, none after the
-    scripted stack, which rises after letting go (bench/RESULTS.md, "One set of operators")."""
+    scripted stack, which rises after letting go (bench/RESULTS.md, "One set of operators"). Measured on
+    the task mix, the fingers rise but TOWER3 did not move: the reach clips an off-centre tower."""
     swap = {"e3": "e3_until_placed", "e4": "e4_until_placed"}
     return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in ("stack", "insert")}}
 
