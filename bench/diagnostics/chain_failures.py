@@ -3,8 +3,8 @@
 the same starts again with one operator at a time given to the scripted operator: the swap that
 mends the chain names the operator that breaks it. Each variant also reports how far above its cube's
 top the TCP was when a stack or insert handed over to the next operator (``clearance``, cm): fingers
-left around a placed cube are what the next reach sweeps it away with; and, after a stack, how far the
-placed cube sits off its base's centre (``offset``, mm): an off-centre tower is the easier knocked.
+left around a placed cube are what the next reach sweeps it away with; and how far the placed cube
+sits off where it goes (``offset``, mm, from ``rest_point``): an off-centre tower is the easier knocked.
 
     python bench/diagnostics/chain_failures.py checkpoint=bench/policies/stack_rl.pt task=tower3 episodes=10 seed=6000
     python bench/diagnostics/chain_failures.py ... "swaps=[stack,reach]" log=false   # chosen swaps, summary only
@@ -24,7 +24,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from bench.common import options
 from bench.diagnostics.operator_failures import LearnedFor
-from envs.grounding import CubeBinding
+from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
 from envs.tray import CUBE_HALF
 from trainers.trained import Trained
@@ -36,12 +36,12 @@ PLACING = ("stack", "insert")
 def episode(env, task, policy):
     """One chained episode: (success, [[operator, its objects, steps, success held], ...], undone
     goal atoms [(step, atom, operator running)], the operator running at the end, and at each handover
-    after a stack or insert (the TCP's height over the placed cube's top in cm, the cube's offset from
-    its base's centre in mm, nan in a slot))."""
+    after a stack or insert (the TCP's height over the placed cube's top in cm, the cube's horizontal
+    offset from its rest point, on its base or in its slot, in mm))."""
     goal_atoms = task.mask(task.goal[0][0])            # the goal's first conjunction, its positive atoms
     names, objects = task.atom_names(), [*task.objects, ""]      # a binding's last index: unbound
     cube_of = CubeBinding(task, env.base_env.num_cubes)
-    runs, undone, last, handovers, placing, base = [], [], None, [], None, None
+    runs, undone, last, handovers, placing, target = [], [], None, [], None, None
     td = env.reset()
     for t in range(env.base_env.episode_steps):
         td = env.step(policy(td))
@@ -49,11 +49,10 @@ def episode(env, task, policy):
         if td["sched_steps"][0] == 0 or not runs:
             if runs and runs[-1][0] in PLACING and runs[-1][3]:    # placed; td["state"]: where the next one starts
                 s = td["state"]
-                cube = s["cube_pos"][0, placing]
-                onto_cube = 0 <= base < s["cube_pos"].shape[1]                  # not a slot
-                off = (cube[:2] - s["cube_pos"][0, base, :2]).norm() if onto_cube else math.nan
+                cube = s["cube_pos"][0, placing[0]]
+                off = (cube - rest_point(s, target)[0])[:2].norm()
                 handovers.append((100 * float(s["tcp_pos"][0, 2] - cube[2] - CUBE_HALF), 1000 * float(off)))
-            placing, base = (int(i[0]) for i in cube_of(td["binding"]))
+            placing, target = cube_of(td["binding"])
             bound = [objects[i] for i in td["binding"][0, 1:].tolist() if objects[i]]
             runs.append([task.operators[op], ">".join(bound), 0, False])
         runs[-1][2] += 1
@@ -95,7 +94,7 @@ def main():
     for name, s in summaries.items():
         c, off = torch.tensor(s["handovers"] or [(math.nan, math.nan)]).T
         print(f"{name} chained_success={s['success']:.3f} undone={dict(s['undone'])} ended_in={dict(s['ended'])} "
-              f"clearance_cm={c.median():.1f}/{(c < 0).float().mean():.2f} offset_mm={off.nanmedian():.1f} "
+              f"clearance_cm={c.median():.1f}/{(c < 0).float().mean():.2f} offset_mm={off.median():.1f} "
               f"(n={len(s['handovers'])})")
 
 
