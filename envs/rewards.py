@@ -26,6 +26,7 @@ PLACED = 5.0            # e11: the cube rests where it goes, released (above any
 DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, centred, lands on it if let go
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
+CENTRED = 0.01          # e14: a cube this far off its base's centre (xy) earns a quarter of the centring term
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -92,12 +93,21 @@ def _withdraw(table: dict) -> dict:
     return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in ("stack", "insert")}}
 
 
+def _centre(table: dict) -> dict:
+    """Stack also scores its cube centred over its base (e14, 2 x ``SPARSE`` at the centre, a quarter
+    at ``CENTRED``), carried or placed. The learned stack set its cube 13-16 mm off its base's centre
+    (on_top accepts 20 mm), the scripted one 2 mm, and the next reach clipped the overhang, scripted
+    or learned; e10 paid 0.87 against 0.98 and e11 the same +5 for either (bench/RESULTS.md, "One set
+    of operators")."""
+    return {**table, "stack": (*table["stack"], "e14")}
+
+
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),
-           "rlops_withdraw": _withdraw(RLOPS)}
+           "rlops_withdraw": _withdraw(RLOPS), "rlops_withdraw_centre": _centre(_withdraw(RLOPS))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
-            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "penalties",
+            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "penalties",
             "knocked_extra", "undone")
 
 
@@ -187,6 +197,7 @@ class CubeRewards:
             PLACED * done.float(),                                                      # e11
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             SPARSE * ((s["tcp_pos"][:, 2] - cube[:, 2]) / WITHDRAWN).clamp(0, 1) * done,  # e13
+            2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all

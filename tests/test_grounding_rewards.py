@@ -263,6 +263,30 @@ def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_e
     assert score(withdraw, held) == pytest.approx(score(plain, held), abs=1e-4)
 
 
+def test_centre_pays_stack_for_a_cube_centred_on_its_base(make_operator_env):
+    """rlops_withdraw_centre: a cube placed 2 mm off its base's centre scores stack about 2 per step more
+    than one placed 13 mm off (the learned stack's offset on TOWER3); rlops_withdraw tells them apart
+    by e10 alone."""
+    from envs.rewards import CubeRewards
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    k = task.operators.index("stack")
+
+    def placed(offset):
+        p = td.clone()
+        p["state", "cube_pos"][0, 0] = p["state", "cube_pos"][0, 1] + torch.tensor([offset, 0.0, 2 * CUBE_HALF])
+        p["state", "tcp_pos"][0] = p["state", "cube_pos"][0, 0] + torch.tensor([0.0, 0.0, 0.03])
+        p["state", "contact_cube_cube"][0, 0, 1] = p["state", "contact_cube_cube"][0, 1, 0] = True
+        p["state", "contact_cube_tray"][0, 0] = False
+        p["action"], p["binding"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]]), torch.tensor([[g, c0, c1]])
+        return p
+    score = lambda fn, td: fn(td, td)[0][0, k].item()
+    withdraw, centre = CubeRewards(task, 2, "rlops_withdraw"), CubeRewards(task, 2, "rlops_withdraw_centre")
+    assert score(withdraw, placed(0.002)) - score(withdraw, placed(0.013)) < 0.2
+    assert score(centre, placed(0.002)) - score(centre, placed(0.013)) > 1.8
+
+
 def test_every_operator_pays_for_a_placement_it_undoes_but_its_own_cube(make_operator_env):
     """undo_penalty: cube0 came off cube1 in the step; each operator bound to cube1 loses it, one bound
     to cube0 (whose placement it is working on) does not, and without the penalty nobody does."""
