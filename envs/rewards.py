@@ -98,7 +98,7 @@ def _centre(table: dict) -> dict:
     at ``CENTRED``), carried or placed. The learned stack set its cube 13-16 mm off its base's centre
     (on_top accepts 20 mm), the scripted one 2 mm, and the next reach clipped the overhang, scripted
     or learned; e10 paid 0.87 against 0.98 and e11 the same +5 for either (bench/RESULTS.md, "One set
-    of operators")."""
+    of operators"). Measured on the task mix with ``_withdraw``: the cube lands 4 mm off centre, TOWER3 0.75."""
     return {**table, "stack": (*table["stack"], "e14")}
 
 
