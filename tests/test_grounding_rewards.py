@@ -85,6 +85,15 @@ def test_above_and_moving_from_their_thresholds(make_operator_env):
     assert not state_variables(s)["moving"][0, 0]
 
 
+def on_cube1(td, dx: float = 0.002):
+    """A copy of ``td`` with cube0 resting on cube1, ``dx`` off its centre: touching it, off the tray."""
+    on = td.clone()
+    on["state", "cube_pos"][0, 0] = on["state", "cube_pos"][0, 1] + torch.tensor([dx, 0.0, 2 * CUBE_HALF])
+    on["state", "contact_cube_cube"][0, 0, 1] = on["state", "contact_cube_cube"][0, 1, 0] = True
+    on["state", "contact_cube_tray"][0, 0] = False
+    return on
+
+
 def rewards(env, td, action, binding):
     fn = env.transform[1].reward_fn                                   # the env's CubeRewards
     td = td.clone()
@@ -186,11 +195,8 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     hover["state", "finger_open"][0] = torch.tensor([0.5, 0.5])
     hover["state", "contact_cube_finger"][0, 0] = True
     hover["action"], hover["binding"] = torch.tensor([[0.0, 0.0, -0.3, -1.0]]), bind
-    placed = td.clone()                                  # on top, released, the arm 4 cm above it
-    placed["state", "cube_pos"][0, 0] = base + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    placed = on_cube1(td)                                # on top, released, the arm 4 cm above it
     placed["state", "tcp_pos"][0] = placed["state", "cube_pos"][0, 0] + torch.tensor([0.0, 0.0, 0.04])
-    placed["state", "contact_cube_cube"][0, 0, 1] = placed["state", "contact_cube_cube"][0, 1, 0] = True
-    placed["state", "contact_cube_tray"][0, 0] = False
     placed["state", "finger_open"][0] = torch.tensor([1.0, 1.0])
     placed["action"], placed["binding"] = torch.tensor([[0.0, 0.0, 0.5, 1.0]]), bind
     for table, placing_wins in (("rlops", True), ("paper", False)):
@@ -206,11 +212,8 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
     still = hover.clone()
     still["state", "cube_linvel"][0, 0] = 0.0
     still["action"] = torch.tensor([[0.0, 0.0, 0.0, -1.0]])
-    held_on_base = still.clone()
-    held_on_base["state", "cube_pos"][0, 0] = base + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    held_on_base = on_cube1(still)
     held_on_base["state", "tcp_pos"][0] = held_on_base["state", "cube_pos"][0, 0]
-    held_on_base["state", "contact_cube_cube"][0, 0, 1] = held_on_base["state", "contact_cube_cube"][0, 1, 0] = True
-    held_on_base["state", "contact_cube_tray"][0, 0] = False
     letting_go = held_on_base.clone()
     letting_go["action"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
     score = lambda fn, td: fn(td, td)[0][0, k].item()
@@ -245,11 +248,8 @@ def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_e
     td = env.reset()
     g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
     k = task.operators.index("stack")
-    around = td.clone()                                  # on top, released, the open fingers at its sides
-    around["state", "cube_pos"][0, 0] = around["state", "cube_pos"][0, 1] + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
+    around = on_cube1(td)                                # on top, released, the open fingers at its sides
     around["state", "tcp_pos"][0] = around["state", "cube_pos"][0, 0]
-    around["state", "contact_cube_cube"][0, 0, 1] = around["state", "contact_cube_cube"][0, 1, 0] = True
-    around["state", "contact_cube_tray"][0, 0] = False
     around["state", "finger_open"][0] = torch.tensor([1.0, 1.0])
     around["action"], around["binding"] = torch.tensor([[0.0, 0.0, 1.0, 1.0]]), torch.tensor([[g, c0, c1]])
     clear = around.clone()
@@ -274,11 +274,8 @@ def test_centre_pays_stack_for_a_cube_centred_on_its_base(make_operator_env):
     k = task.operators.index("stack")
 
     def placed(offset):
-        p = td.clone()
-        p["state", "cube_pos"][0, 0] = p["state", "cube_pos"][0, 1] + torch.tensor([offset, 0.0, 2 * CUBE_HALF])
+        p = on_cube1(td, offset)
         p["state", "tcp_pos"][0] = p["state", "cube_pos"][0, 0] + torch.tensor([0.0, 0.0, 0.03])
-        p["state", "contact_cube_cube"][0, 0, 1] = p["state", "contact_cube_cube"][0, 1, 0] = True
-        p["state", "contact_cube_tray"][0, 0] = False
         p["action"], p["binding"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]]), torch.tensor([[g, c0, c1]])
         return p
     score = lambda fn, td: fn(td, td)[0][0, k].item()
@@ -294,10 +291,7 @@ def test_every_operator_pays_for_a_placement_it_undoes_but_its_own_cube(make_ope
     env, task = make_operator_env("stack")
     td = settle(env, env.reset(), steps=2)
     g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
-    stacked = td.clone()
-    stacked["state", "cube_pos"][0, 0] = stacked["state", "cube_pos"][0, 1] + torch.tensor([0.002, 0.0, 2 * CUBE_HALF])
-    stacked["state", "contact_cube_cube"][0, 0, 1] = stacked["state", "contact_cube_cube"][0, 1, 0] = True
-    stacked["state", "contact_cube_tray"][0, 0] = False
+    stacked = on_cube1(td)
     stacked["action"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
     knocked = td.clone()                                       # the next state: both cubes on the tray
     for block, penalised in ((c1, True), (c0, False)):
