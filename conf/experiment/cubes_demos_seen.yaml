@@ -1,0 +1,10 @@
+# @package _global_
+# experiment=cubes_demos with TOWER3 and INSERT2 in its task mix: issue 22's labelled fallback, which says
+# how far zero-shot stands from training on those goals. Its TOWER3 / INSERT2 numbers are trained, not zero-shot
+# (evaluate_tasks marks them "trained"); bench/policies/cubes.pt never comes from this recipe.
+#   python -m trainers.train experiment=cubes_demos_seen seed=0 env.rewards=rlops_withdraw_centre
+defaults:
+  - cubes_demos
+  - _self_
+run_name: cubes_demos_seen-${scheduler.name}-${algo}-s${seed}
+task_mix: {stack: 2, insert: 1, stack_raised: 1, stack_insert: 1, tower3: 1, insert2: 1}
