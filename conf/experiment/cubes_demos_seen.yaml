@@ -1,7 +1,7 @@
 # @package _global_
 # experiment=cubes_demos with TOWER3 and INSERT2 in its task mix: issue 22's labelled fallback, which says
 # how far zero-shot stands from training on those goals. Its TOWER3 / INSERT2 numbers are trained, not zero-shot
-# (evaluate_tasks marks them "trained"); bench/policies/cubes.pt never comes from this recipe.
+# (evaluate_tasks marks them "trained"); its policy is bench/policies/cubes_seen.pt, never cubes.pt.
 #   python -m trainers.train experiment=cubes_demos_seen seed=0 env.rewards=rlops_withdraw_centre
 defaults:
   - cubes_demos
