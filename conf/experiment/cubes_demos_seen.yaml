@@ -7,4 +7,4 @@ defaults:
   - cubes_demos
   - _self_
 run_name: cubes_demos_seen-${scheduler.name}-${algo}-s${seed}
-task_mix: {stack: 2, insert: 1, stack_raised: 1, stack_insert: 1, tower3: 1, insert2: 1}
+task_mix: {tower3: 1, insert2: 1}    # added to cubes_demos's mix
