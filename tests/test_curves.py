@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from trainers.curves import frames_to_table, seed_runs
+from trainers.curves import frames_change, frames_to_table, seed_runs
 
 ROOT = Path(__file__).parents[1]
 
@@ -32,7 +32,23 @@ def test_frames_to_ninety_percent_per_scheduler_over_seeds(tmp_path):
     assert table.loc["planner sacx", "frames_per_seed"] == "s0:10000 s1:5000"
     assert table.loc["planner sacx", "mean_wall_s"] == (10000 / 100 + 5000 / 50) / 2
     assert table.loc["weighted sacx", "reached"] == "0/1"
-    assert pd.isna(table.loc["weighted sacx", "mean_frames"])
+    assert table.loc["weighted sacx", "mean_frames"] == 10000.0     # never reached: counted at its budget
+    assert table.loc["weighted sacx", "mean_wall_s"] == 10000 / 100
+
+
+def test_planner_against_a_scheduler_that_never_reached_it_is_a_bound(tmp_path):
+    record(tmp_path, "scheduler_easy-planner-sacx-s0", {5000: 0.95, 10000: 1.0})
+    record(tmp_path, "scheduler_easy-planner-sacx-s1", {5000: 0.5, 10000: 0.9})
+    record(tmp_path, "scheduler_easy-weighted-sacx-s0", {5000: 0.1, 10000: 0.95})
+    record(tmp_path, "scheduler_easy-weighted-sacx-s1", {5000: 0.1, 10000: 0.2})     # never in its 10 k
+    record(tmp_path, "scheduler_easy-uniform-sacx-s0", {5000: 0.1, 10000: 1.0})
+    table = frames_to_table(seed_runs(tmp_path, "scheduler_easy"), ["eval/success/reach"])
+    against_weighted = frames_change(table, "planner sacx", "weighted sacx")
+    assert against_weighted.loc["reach", "change"] == "<= -25%"       # 7500 against at least 10000
+    assert against_weighted.loc["reach", "weighted sacx reached"] == "1/2"
+    assert frames_change(table, "planner sacx", "uniform sacx").loc["reach", "change"] == "-25%"
+    assert frames_change(table, "weighted sacx", "planner sacx").loc["reach", "change"] == ">= +33%"
+    assert frames_change(table, "planner sacx", "learned sacx").empty    # no such runs
 
 
 def test_scheduler_notebook_draws_its_figures_from_the_committed_runs(tmp_path, monkeypatch):

@@ -65,8 +65,10 @@ def seed_runs(records: Path, experiment: str) -> dict[str, dict[int, Path]]:
 
 
 def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], level: float = 0.9) -> pd.DataFrame:
-    """Per group and metric: frames (and training seconds) to ``level``, the mean over the seeds that
-    reached it, each seed's frames, and how many of the seeds reached it."""
+    """Per group and metric: frames (and training seconds) to ``level``, the mean over seeds, each
+    seed's frames, and how many of the seeds reached it. A seed that never reached it counts at its
+    last evaluation (its budget), so where ``reached`` is short of all seeds the mean is a lower
+    bound, not a mean over the lucky seeds."""
     rows = []
     for group, seeds in groups.items():
         runs = {s: load_run(d) for s, d in sorted(seeds.items())}
@@ -74,15 +76,37 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
             if not any(metric in df for df in runs.values()):
                 continue        # never evaluated (flat SAC has no operator heads): not a "never reached"
             frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
-            wall = {s: wall_seconds(df).asof(frames[s]) if pd.notna(frames[s]) else float("nan")
-                    for s, df in runs.items()}
+            bounded = {s: f if pd.notna(f) else float(runs[s][metric].dropna().index.max()) for s, f in frames.items()}
+            wall = {s: wall_seconds(df).asof(bounded[s]) for s, df in runs.items()}
             reached = [f for f in frames.values() if pd.notna(f)]
             rows.append({"group": group, "metric": metric.split("/")[-1], "reached": f"{len(reached)}/{len(frames)}",
-                         "mean_frames": pd.Series(list(frames.values())).mean(),
+                         "censored": len(frames) - len(reached),
+                         "mean_frames": pd.Series(list(bounded.values())).mean(),
                          "mean_wall_s": pd.Series(list(wall.values())).mean(),
                          "frames_per_seed": " ".join(f"s{s}:{f:.0f}" if pd.notna(f) else f"s{s}:never"
                                                      for s, f in frames.items())})
     return pd.DataFrame(rows)
+
+
+def frames_change(table: pd.DataFrame, base: str, other: str, column: str = "mean_frames") -> pd.DataFrame:
+    """``base`` against ``other`` per metric of a :func:`frames_to_table` table: the change in mean
+    frames (or ``column``) to the level, the paper's "-68 %". Where only ``other`` has seeds that
+    never reached it the true change is at most the one shown ("<="), where only ``base`` has, at
+    least (">="); where both have, the sign is unknown."""
+    t = table.set_index(["metric", "group"])
+    if base not in t.index.get_level_values("group") or other not in t.index.get_level_values("group"):
+        return pd.DataFrame()
+    b, o = t.xs(base, level="group"), t.xs(other, level="group")
+    metrics = b.index.intersection(o.index, sort=False)
+    b, o = b.loc[metrics], o.loc[metrics]
+
+    def change(m):
+        if b.censored[m] and o.censored[m]:
+            return "n/a (neither reached it on every seed)"
+        sign = "<= " if o.censored[m] else ">= " if b.censored[m] else ""
+        return f"{sign}{b[column][m] / o[column][m] - 1:+.0%}"
+    return pd.DataFrame({base: b[column], f"{base} reached": b.reached, other: o[column],
+                         f"{other} reached": o.reached, "change": [change(m) for m in metrics]}, index=metrics)
 
 
 def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], title: str = ""):
