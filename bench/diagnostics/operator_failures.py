@@ -1,6 +1,7 @@
 """Why an operator fails alone: Algorithm 2 trials of a learned head and of the scripted operator
 from the same starts (the scripted operators bring both to the trial's start), with the bound
-cube's final offset from its goal, its height, tilt, finger contact and the last gripper action.
+cube's final offset from its goal, its height, the gripper's distance to it, tilt, finger contact and
+the last gripper action.
 
     python bench/diagnostics/operator_failures.py checkpoint=runs/<run> operator=insert trials=20 seed=4000
     python bench/diagnostics/operator_failures.py ... starts=learned   # the learned heads bring both to the start
@@ -57,7 +58,8 @@ def describe(td, binding: CubeBinding) -> str:
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
     xy, dz = (cube - goal)[:2].norm().item() * 1000, (cube - goal)[2].item() * 1000
     touch = int(s["contact_cube_finger"][0, b].sum())
-    return (f"xy_err={xy:5.1f}mm dz={dz:6.1f}mm z_axis_tilt={tilt:4.1f}deg fingers_touching={touch} "
+    tcp = (s["tcp_pos"][0] - cube).norm().item() * 1000       # reach's effect: within GRASP_DISTANCE, fingers apart
+    return (f"xy_err={xy:5.1f}mm dz={dz:6.1f}mm tcp_to_cube={tcp:5.1f}mm z_axis_tilt={tilt:4.1f}deg fingers_touching={touch} "
             f"finger_open={s['finger_open'][0].mean():.2f} grip_action={float(td['action'][0, 3]):+.2f}")
 
 
