@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from trainers.curves import frames_change, frames_to_table, seed_runs
+from trainers.curves import frames_change, frames_to_table, plot_over_seeds, seed_runs
 
 ROOT = Path(__file__).parents[1]
 
@@ -61,3 +61,11 @@ def test_scheduler_notebook_draws_its_figures_from_the_committed_runs(tmp_path, 
     expected = {"scheduler_easy.png": seed_runs(records, "scheduler_easy"), "scheduler_hard.png": seed_runs(records, "stack_rl")}
     assert {p.name for p in tmp_path.glob("*.png")} == {name for name, groups in expected.items() if groups}
     assert expected["scheduler_hard.png"]        # the planner's stack_rl seeds are committed
+
+
+def test_mean_over_seeds_is_drawn_in_frame_order_where_seeds_were_evaluated_at_different_frames(tmp_path):
+    record(tmp_path, "scheduler_easy-uniform-sacx-s0", {10000: 0.0, 45000: 1.0})     # trials began late
+    record(tmp_path, "scheduler_easy-uniform-sacx-s1", {15000: 0.2, 20000: 1.0})
+    fig = plot_over_seeds(seed_runs(tmp_path, "scheduler_easy"), ["eval/success/reach"])
+    x = list(fig.axes[0].lines[0].get_xdata())
+    assert x == [10, 15, 20, 45]

@@ -120,7 +120,7 @@ def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], titl
             logged = [df[metric].dropna() for df in runs if metric in df]
             if not logged or all(c.empty for c in logged):
                 continue        # no seed of this group evaluates it (flat SAC: no operator heads)
-            curves = pd.concat(logged, axis=1)
+            curves = pd.concat(logged, axis=1).sort_index()     # seeds evaluated at different frames: one x axis
             x = curves.index / 1000
             ax.plot(x, curves.mean(axis=1), marker="o", markersize=2.5, color=f"C{i}",
                     label=f"{group} ({curves.shape[1]} seeds)")
