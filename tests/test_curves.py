@@ -69,3 +69,11 @@ def test_mean_over_seeds_is_drawn_in_frame_order_where_seeds_were_evaluated_at_d
     fig = plot_over_seeds(seed_runs(tmp_path, "scheduler_easy"), ["eval/success/reach"])
     x = list(fig.axes[0].lines[0].get_xdata())
     assert x == [10, 15, 20, 45]
+
+
+def test_a_seed_whose_trials_never_began_counts_at_its_budget(tmp_path):
+    record(tmp_path, "scheduler_easy-weighted-sacx-s0", {5000: 0.5, 10000: 1.0}, metric="eval/success/move")
+    record(tmp_path, "scheduler_easy-weighted-sacx-s1", {5000: 0.0, 20000: 0.0})     # no move trial began
+    table = frames_to_table(seed_runs(tmp_path, "scheduler_easy"), ["eval/success/move"]).set_index("group")
+    assert table.loc["weighted sacx", "reached"] == "1/2"
+    assert table.loc["weighted sacx", "mean_frames"] == (10000 + 20000) / 2

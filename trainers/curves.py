@@ -66,8 +66,8 @@ def seed_runs(records: Path, experiment: str) -> dict[str, dict[int, Path]]:
 
 def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], level: float = 0.9) -> pd.DataFrame:
     """Per group and metric: frames (and training seconds) to ``level``, the mean over seeds, each
-    seed's frames, and how many of the seeds reached it. A seed that never reached it counts at its
-    last evaluation (its budget), so where ``reached`` is short of all seeds the mean is a lower
+    seed's frames, and how many of the seeds reached it. A seed that never reached it (or never
+    began a trial of it) counts at its last logged frames, its budget, so where ``reached`` is short of all seeds the mean is a lower
     bound, not a mean over the lucky seeds."""
     rows = []
     for group, seeds in groups.items():
@@ -76,7 +76,7 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
             if not any(metric in df for df in runs.values()):
                 continue        # never evaluated (flat SAC has no operator heads): not a "never reached"
             frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
-            bounded = {s: f if pd.notna(f) else float(runs[s][metric].dropna().index.max()) for s, f in frames.items()}
+            bounded = {s: f if pd.notna(f) else float(runs[s].index.max()) for s, f in frames.items()}   # its budget
             wall = {s: wall_seconds(df).asof(bounded[s]) for s, df in runs.items()}
             reached = [f for f in frames.values() if pd.notna(f)]
             rows.append({"group": group, "metric": metric.split("/")[-1], "reached": f"{len(reached)}/{len(frames)}",
