@@ -77,3 +77,15 @@ def test_a_seed_whose_trials_never_began_counts_at_its_budget(tmp_path):
     table = frames_to_table(seed_runs(tmp_path, "scheduler_easy"), ["eval/success/move"]).set_index("group")
     assert table.loc["weighted sacx", "reached"] == "1/2"
     assert table.loc["weighted sacx", "mean_frames"] == (10000 + 20000) / 2
+
+
+def test_a_point_on_too_few_trials_does_not_count_as_reaching_it(tmp_path):
+    record(tmp_path, "scheduler_easy-weighted-sacx-s0", {5000: 1.0, 10000: 0.5, 15000: 0.95}, metric="eval/success/lift")
+    trials = pd.DataFrame([(5000, "eval/trials/lift", 3.0), (10000, "eval/trials/lift", 8.0),
+                           (15000, "eval/trials/lift", 20.0)], columns=["frames", "metric", "value"])
+    trials.to_csv(tmp_path / "scheduler_easy-weighted-sacx-s0" / "metrics.csv", mode="a", header=False, index=False)
+    groups = seed_runs(tmp_path, "scheduler_easy")
+    every_point = frames_to_table(groups, ["eval/success/lift"]).set_index("group")
+    read_worthy = frames_to_table(groups, ["eval/success/lift"], min_trials=5).set_index("group")
+    assert every_point.loc["weighted sacx", "mean_frames"] == 5000.0     # 3 of 3 trials
+    assert read_worthy.loc["weighted sacx", "mean_frames"] == 15000.0

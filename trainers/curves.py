@@ -45,9 +45,15 @@ def wall_seconds(df: pd.DataFrame) -> pd.Series:
     return (frames.diff().fillna(frames.iloc[0]) / fps).cumsum()
 
 
-def frames_to(df: pd.DataFrame, metric: str, level: float = 0.9) -> float:
-    """The first logged frame count where ``metric`` reached ``level``; NaN where it never did."""
+def frames_to(df: pd.DataFrame, metric: str, level: float = 0.9, min_trials: int = 0) -> float:
+    """The first logged frame count where ``metric`` reached ``level``; NaN where it never did.
+    ``min_trials``: only points resting on at least that many Algorithm 2 trials count (an
+    operator's trials begin only where the operators before it handed it their effects, so a
+    point can be one lucky trial of three); metrics without a trial count are not filtered."""
     s = df[metric].dropna() if metric in df else pd.Series(dtype=float)
+    trials = metric.replace("/success/", "/trials/")
+    if min_trials and trials != metric and trials in df:
+        s = s[df[trials].reindex(s.index).fillna(0) >= min_trials]
     reached = s.index[s.values >= level]
     return float(reached[0]) if len(reached) else float("nan")
 
@@ -64,18 +70,19 @@ def seed_runs(records: Path, experiment: str) -> dict[str, dict[int, Path]]:
     return groups
 
 
-def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], level: float = 0.9) -> pd.DataFrame:
+def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], level: float = 0.9,
+                    min_trials: int = 0) -> pd.DataFrame:
     """Per group and metric: frames (and training seconds) to ``level``, the mean over seeds, each
     seed's frames, and how many of the seeds reached it. A seed that never reached it (or never
     began a trial of it) counts at its last logged frames, its budget, so where ``reached`` is short of all seeds the mean is a lower
-    bound, not a mean over the lucky seeds."""
+    bound, not a mean over the lucky seeds. ``min_trials``: as in :func:`frames_to`."""
     rows = []
     for group, seeds in groups.items():
         runs = {s: load_run(d) for s, d in sorted(seeds.items())}
         for metric in metrics:
             if not any(metric in df for df in runs.values()):
                 continue        # never evaluated (flat SAC has no operator heads): not a "never reached"
-            frames = {s: frames_to(df, metric, level) for s, df in runs.items()}
+            frames = {s: frames_to(df, metric, level, min_trials) for s, df in runs.items()}
             bounded = {s: f if pd.notna(f) else float(runs[s].index.max()) for s, f in frames.items()}   # its budget
             wall = {s: wall_seconds(df).asof(bounded[s]) for s, df in runs.items()}
             reached = [f for f in frames.values() if pd.notna(f)]
