@@ -74,8 +74,9 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
                     min_trials: int = 0) -> pd.DataFrame:
     """Per group and metric: frames (and training seconds) to ``level``, the mean over seeds, each
     seed's frames, and how many of the seeds reached it. A seed that never reached it (or never
-    began a trial of it) counts at its last logged frames, its budget, so where ``reached`` is short of all seeds the mean is a lower
-    bound, not a mean over the lucky seeds. ``min_trials``: as in :func:`frames_to`."""
+    began a trial of it) counts at its last logged frames, its budget, so where ``reached`` is
+    short of all seeds the mean is a lower bound, not a mean over the lucky seeds.
+    ``min_trials``: as in :func:`frames_to`."""
     rows = []
     for group, seeds in groups.items():
         runs = {s: load_run(d) for s, d in sorted(seeds.items())}
