@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from trainers.curves import frames_change, frames_to_table, plot_over_seeds, seed_runs
+from trainers.curves import frames_change, frames_to_table, operator_runs, plot_over_seeds, seed_runs
 
 ROOT = Path(__file__).parents[1]
 
@@ -89,3 +89,16 @@ def test_a_point_on_too_few_trials_does_not_count_as_reaching_it(tmp_path):
     read_worthy = frames_to_table(groups, ["eval/success/lift"], min_trials=5).set_index("group")
     assert every_point.loc["weighted sacx", "mean_frames"] == 5000.0     # 3 of 3 trials
     assert read_worthy.loc["weighted sacx", "mean_frames"] == 15000.0
+
+
+def test_operator_runs_count_the_batches_that_started_none(tmp_path):
+    d = tmp_path / "stack_rl-weighted-sacx-s0"
+    d.mkdir()
+    rows = [(f, "frames_per_s", 100.0) for f in (500, 1000, 1500, 2000)]
+    rows += [(500, "train/runs/stack", 6.0), (1000, "train/runs/stack", 6.0), (1500, "train/runs/stack", 6.0),
+             (2000, "train/runs/stack", 6.0), (1000, "train/runs/lift", 2.0)]    # lift logged in one batch of four
+    pd.DataFrame(rows, columns=["frames", "metric", "value"]).to_csv(d / "metrics.csv", index=False)
+    table = operator_runs(seed_runs(tmp_path, "stack_rl"))
+    assert table.loc["weighted sacx", "stack"] == 12.0          # 24 runs in 2000 frames
+    assert table.loc["weighted sacx", "lift"] == 1.0            # 2 in 2000, not 2 per logged 500
+    assert operator_runs(seed_runs(tmp_path, "stack_rl"), until=1000).loc["weighted sacx", "lift"] == 2.0

@@ -96,6 +96,23 @@ def frames_to_table(groups: dict[str, dict[int, Path]], metrics: list[str], leve
     return pd.DataFrame(rows)
 
 
+def operator_runs(groups: dict[str, dict[int, Path]], until: float | None = None) -> pd.DataFrame:
+    """Operator runs started per 1000 training frames (up to ``until``), per group (the mean over
+    seeds) and operator: where a scheduler spends its frames. A batch that started no run of an
+    operator logs none, so this sums over the run's frames rather than averaging logged batches."""
+    rows = {}
+    for group, seeds in groups.items():
+        per_seed = []
+        for d in seeds.values():
+            df = load_run(d)
+            df = df if until is None else df[df.index <= until]
+            per_seed.append(df.filter(like="train/runs/").sum() / df.index.max() * 1000)
+        rows[group] = pd.concat(per_seed, axis=1).fillna(0.0).mean(axis=1)
+    table = pd.DataFrame(rows).T.fillna(0.0)
+    table.columns = [c.split("/")[-1] for c in table.columns]
+    return table
+
+
 def frames_change(table: pd.DataFrame, base: str, other: str, column: str = "mean_frames") -> pd.DataFrame:
     """``base`` against ``other`` per metric of a :func:`frames_to_table` table: the change in mean
     frames (or ``column``) to the level, the paper's "-68 %". Where only ``other`` has seeds that
