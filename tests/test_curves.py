@@ -92,13 +92,16 @@ def test_a_point_on_too_few_trials_does_not_count_as_reaching_it(tmp_path):
 
 
 def test_operator_runs_count_the_batches_that_started_none(tmp_path):
-    d = tmp_path / "stack_rl-weighted-sacx-s0"
-    d.mkdir()
-    rows = [(f, "frames_per_s", 100.0) for f in (500, 1000, 1500, 2000)]
-    rows += [(500, "train/runs/stack", 6.0), (1000, "train/runs/stack", 6.0), (1500, "train/runs/stack", 6.0),
-             (2000, "train/runs/stack", 6.0), (1000, "train/runs/lift", 2.0)]    # lift logged in one batch of four
-    pd.DataFrame(rows, columns=["frames", "metric", "value"]).to_csv(d / "metrics.csv", index=False)
+    def runs(seed: int, lift: bool):
+        d = tmp_path / f"stack_rl-weighted-sacx-s{seed}"
+        d.mkdir()
+        rows = [(f, "frames_per_s", 100.0) for f in (500, 1000, 1500, 2000)]
+        rows += [(f, "train/runs/stack", 6.0) for f in (500, 1000, 1500, 2000)]
+        rows += [(1000, "train/runs/lift", 2.0)] if lift else []    # lift logged in one batch of four
+        pd.DataFrame(rows, columns=["frames", "metric", "value"]).to_csv(d / "metrics.csv", index=False)
+    runs(0, lift=True)
+    runs(1, lift=False)                                         # a seed that never ran lift
     table = operator_runs(seed_runs(tmp_path, "stack_rl"))
     assert table.loc["weighted sacx", "stack"] == 12.0          # 24 runs in 2000 frames
-    assert table.loc["weighted sacx", "lift"] == 1.0            # 2 in 2000, not 2 per logged 500
-    assert operator_runs(seed_runs(tmp_path, "stack_rl"), until=1000).loc["weighted sacx", "lift"] == 2.0
+    assert table.loc["weighted sacx", "lift"] == 0.5            # 2 in 2000 (not per logged 500), 0 in seed 1
+    assert operator_runs(seed_runs(tmp_path, "stack_rl"), until=1000).loc["weighted sacx", "lift"] == 1.0
