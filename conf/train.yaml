@@ -27,6 +27,7 @@ learner:
   gamma: 0.89           # the authors' code (LfGP: 0.99)
   tau: 0.005
   alpha_init: 0.2
+  target_entropy: null  # SAC's -|A| for every head; a number for all; {stack: -1.0}: a head's own (its exploration)
   grad_clip: 10.0
   utd: 1.0              # gradient updates per env frame
   n_step: 1             # n-step returns (1: the authors' one-step targets)

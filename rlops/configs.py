@@ -114,7 +114,7 @@ class MultiOperatorSACLossConfig(LossConfig):
     critic: Any = MISSING
     gamma: float = 0.99
     alpha_init: float = 0.2
-    target_entropy: float | None = None
+    target_entropy: Any = None            # one value, or one per head
     bootstrap_through_task_end: bool = True
     _target_: str = "rlops.objectives.MultiOperatorSACLoss"
 

@@ -6,8 +6,8 @@ Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_functio
 ``y_k = r_k + gamma (1 - terminated) (min_twin Q'_k(s', a'_k) - alpha_k log pi_k(a'_k | s'))``
 (``gamma ** steps_to_next_obs`` for n-step transitions, ``rlops.nstep``),
 ``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
-detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy))``; the losses are
-summed over operators. A test checks it equals K separate ``SACLoss`` instances on one batch.
+detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy_k))``; the losses are
+summed over operators. ``target_entropy``: one value for every head (default ``-A``) or one per head. A test checks it equals K separate ``SACLoss`` instances on one batch.
 
 Two things differ from one ``SACLoss`` per operator, both because an operator is not the task:
 - ``s'`` is read from the ``bootstrap`` key (``rlops.transforms.OperatorObservation`` writes the next
@@ -26,6 +26,7 @@ TorchRL) and ``per_operator``: diagnostics ``[K]`` in the domain's operator orde
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import torch
@@ -52,14 +53,17 @@ class MultiOperatorSACLoss(LossModule):
     tensor_keys: _AcceptedKeys
 
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
-                 alpha_init: float = 0.2, target_entropy: float | None = None,
+                 alpha_init: float = 0.2, target_entropy: float | Sequence[float] | None = None,
                  bootstrap_through_task_end: bool = True):
         super().__init__()
         self.actor, self.critic = actor, critic
         self.target_critic = copy.deepcopy(critic).requires_grad_(False)
         K, A = actor.num_operators, actor.action_dim
         self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
-        self.target_entropy = -float(A) if target_entropy is None else float(target_entropy)
+        target = torch.as_tensor(-float(A) if target_entropy is None else target_entropy, dtype=torch.float32)
+        if target.shape not in ((), (K,)):
+            raise ValueError(f"target_entropy has shape {tuple(target.shape)}; expected one value or one per head ({K})")
+        self.register_buffer("target_entropy", target.expand(K).clone(), persistent=False)   # [K]
         self.gamma, self.bootstrap_through_task_end = float(gamma), bool(bootstrap_through_task_end)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:

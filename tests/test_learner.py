@@ -107,3 +107,16 @@ def test_the_learner_does_not_import_the_cube_world():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "[]"
+
+
+def test_a_head_of_its_own_target_entropy_moves_its_temperature_the_other_way():
+    """``learner.target_entropy={stack: ...}``: the stack head's temperature rises toward an entropy
+    above its own while every other head's falls toward SAC's -|A| below theirs."""
+    learner, K = make("learner.target_entropy={stack:50.0}")
+    stack = load_task(config().task).operators.index("stack")
+    before = learner.loss.log_alpha.detach().clone()
+    assert learner.update(batch(K)) is not None
+    rose = learner.loss.log_alpha.detach() > before
+    assert rose[stack] and not rose[torch.arange(K) != stack].any()
+    with pytest.raises(ValueError, match=r"learner.target_entropy names \['stak'\], which are not heads"):
+        make("learner.target_entropy={stak:-1.0}")

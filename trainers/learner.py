@@ -45,14 +45,28 @@ def adam(params, lr: float) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr, fused=True)
 
 
+def target_entropies(setting, heads: tuple[str, ...], act_dim: int) -> list[float]:
+    """``learner.target_entropy`` per head: null, SAC's ``-act_dim`` for every head; a number, that for
+    every head; a mapping ``{operator: value}``, those heads' own (the others ``-act_dim``)."""
+    if setting is None or isinstance(setting, (int, float)):
+        return [-float(act_dim) if setting is None else float(setting)] * len(heads)
+    unknown = sorted(set(setting) - set(heads))
+    if unknown:
+        raise ValueError(f"learner.target_entropy names {unknown}, which are not heads of this run; "
+                         f"its heads are {', '.join(heads)}")
+    return [float(setting.get(h, -act_dim)) for h in heads]
+
+
 class Learner:
-    """The heads of ``algo`` (a ``trainers.algorithms.Algorithm``): ``num_heads`` of them, head k reading
-    the observation columns ``head_inputs[k]`` (bool ``[K, D]``; None: every column). Which columns an
+    """The heads of ``algo`` (a ``trainers.algorithms.Algorithm``) named ``heads``, head k reading the
+    observation columns ``head_inputs[k]`` (bool ``[K, D]``; None: every column). Which columns an
     operator reads is the world's business (``envs.features.head_inputs``), not the learner's."""
 
-    def __init__(self, L, algo, obs_dim: int, act_dim: int, num_heads: int, head_inputs: torch.Tensor | None = None):
+    def __init__(self, L, algo, obs_dim: int, act_dim: int, heads: tuple[str, ...],
+                 head_inputs: torch.Tensor | None = None):
         self.cfg = L
         self.device = resolve_device(L.device)
+        num_heads = len(heads)
         self.actor = MultiHeadActor(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs)
         if algo.loss == "bc":
             self.loss = OperatorBCLoss(self.actor)
@@ -61,6 +75,7 @@ class Learner:
             critic = MultiHeadCritic(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs,
                                      layer_norm=L.critic_layer_norm)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
+                                             target_entropy=target_entropies(L.target_entropy, heads, act_dim),
                                              bootstrap_through_task_end=algo.per_operator)
             if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")

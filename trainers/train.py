@@ -70,16 +70,17 @@ def check_config(cfg):
     check_mix(cfg, algo)
 
 
-def heads_of(cfg, *tasks) -> tuple[int, torch.Tensor | None]:
-    """How many heads the run's algorithm trains, and the observation columns each reads
+def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None]:
+    """The heads the run's algorithm trains, and the observation columns each reads
     (``envs.features.head_inputs``, over all the tasks it trains on; the motion columns unless
     ``learner.motion_inputs`` or the algorithm's default hides them)."""
     algo = algorithm(cfg.algo)
+    heads = algo.head_names(tasks[0].operators)
     if not algo.per_operator:
-        return 1, None
+        return heads, None
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
     masks = torch.stack([head_inputs(task, motion=motion) for task in tasks])
-    return len(tasks[0].operators), masks.any(0)
+    return heads, masks.any(0)
 
 
 def git_revision() -> str:

@@ -11,7 +11,9 @@ step the stack operator runs. Per stack segment: where the bound cube starts and
 to its rest point on the base (xy error; height above the rest point while within ``ON_TOP_XY``),
 whether it is ever *placed* (touching the base, off the tray), ever released over the goal, and
 stacked (the operator's success). Per phase of a step (carry, over the goal held, placed held,
-released, dropped elsewhere): steps, mean stack reward, the gripper command, and how fast and how
+released, dropped elsewhere): steps, mean stack reward, the gripper command (its mean, its spread over
+the steps, the stack head's own pre-tanh scale on it, and by how much the stack critic values
+opening there: Q with the gripper command at +1 minus Q of the action taken), and how fast and how
 straight the xy command heads for the goal (its norm; its cosine with the goal's direction), which
 shows where the reward's optimum lies along the way and whether the head follows it. With a checkpoint, the stack critic's Q at each
 segment's first step against the discounted return the segment actually collected (a lower
@@ -72,6 +74,8 @@ def main():
     exploration = ExplorationType.DETERMINISTIC if args.deterministic else ExplorationType.RANDOM
     phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
     phase_speed, phase_cos = defaultdict(float), defaultdict(float)
+    phase_grip_sq, phase_scale, phase_open_gain = defaultdict(float), defaultdict(float), defaultdict(float)
+    K = len(task.operators)
     segments, current = [], None
     env.set_seed(seed)
     with torch.no_grad(), set_exploration_type(exploration):
@@ -80,11 +84,16 @@ def main():
             for _ in range(env.base_env.episode_steps):
                 td = policy(td)
                 running = int(td["operator"][0]) == op
+                if running:
+                    opened = td["action"].clone()
+                    opened[:, 3] = 1.0
+                    q_taken, q_open = (learner.loss.critic(td["operator_obs"], a.unsqueeze(1).expand(-1, K, -1))
+                                       .min(0).values[0, op] for a in (td["action"], opened))
+                    grip_scale = float(learner.actor(td["operator_obs"])[1][0, op, 3])
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
                 to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]
                 if running and current is None:
-                    q = learner.loss.critic(td["operator_obs"], td["action"].unsqueeze(1).expand(-1, len(task.operators), -1))
-                    current = {"q0": float(q.min(0).values[0, op]), "ret": 0.0, "steps": 0, "min_xy": 1.0,
+                    current = {"q0": float(q_taken), "ret": 0.0, "steps": 0, "min_xy": 1.0,
                                "min_dz_over": None, "placed": False, "released_over": False, "stacked": False}
                 td = env.step(td)
                 if running:
@@ -104,6 +113,9 @@ def main():
                     phase_steps[phase] += 1
                     phase_reward[phase] += r
                     phase_grip[phase] += float(td["action"][0, 3])
+                    phase_grip_sq[phase] += float(td["action"][0, 3]) ** 2
+                    phase_scale[phase] += grip_scale
+                    phase_open_gain[phase] += float(q_open - q_taken)
                     a_xy, to_goal = td["action"][0, :2], -to_goal_xy
                     phase_speed[phase] += float(a_xy.norm())
                     phase_cos[phase] += float(torch.nn.functional.cosine_similarity(a_xy, to_goal, dim=0))
@@ -118,11 +130,15 @@ def main():
     env.close()
     print(f"policy={'scripted' if scripted else 'learned'} exploration={exploration.name} episodes={episodes} "
           f"seed={seed} frames={trained.frames} rewards={cfg.env.rewards}")
-    print("phase               steps  mean_stack_reward  mean_grip_action  mean_|a_xy|  mean_cos(a_xy,to_goal)")
+    print("phase               steps  mean_stack_reward  mean_grip_action  grip_spread  grip_scale  "
+          "q_open_minus_taken  mean_|a_xy|  mean_cos(a_xy,to_goal)")
     for p in PHASES:
         n = phase_steps[p]
         if n:
-            print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {phase_grip[p] / n:+16.2f}  "
+            mean = phase_grip[p] / n
+            spread = max(phase_grip_sq[p] / n - mean ** 2, 0.0) ** 0.5
+            print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {mean:+16.2f}  {spread:11.3f}  "
+                  f"{phase_scale[p] / n:10.3f}  {phase_open_gain[p] / n:+18.2f}  "
                   f"{phase_speed[p] / n:11.2f}  {phase_cos[p] / n:+22.2f}")
     for i, s in enumerate(segments):
         over = "-" if s["min_dz_over"] is None else f"{1000 * s['min_dz_over']:6.1f}"
