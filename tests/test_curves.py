@@ -58,9 +58,9 @@ def test_scheduler_notebook_draws_its_figures_from_the_committed_runs(tmp_path, 
     nb = nbformat.read(ROOT / "notebooks" / "scheduler_comparison.ipynb", as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}}).execute()
     records = ROOT / "bench" / "runs"
-    expected = {"scheduler_easy.png": seed_runs(records, "scheduler_easy"), "scheduler_hard.png": seed_runs(records, "stack_rl")}
+    expected = {"scheduler_easy.png": seed_runs(records, "scheduler_easy"), "scheduler_hard.png": seed_runs(records, "stack_rl_v1")}
     assert {p.name for p in tmp_path.glob("*.png")} == {name for name, groups in expected.items() if groups}
-    assert expected["scheduler_hard.png"]        # the planner's stack_rl seeds are committed
+    assert expected["scheduler_hard.png"]        # the planner's stack_rl_v1 seeds are committed
 
 
 def test_mean_over_seeds_is_drawn_in_frame_order_where_seeds_were_evaluated_at_different_frames(tmp_path):

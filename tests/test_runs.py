@@ -9,6 +9,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import pytest
 import torch
 import yaml
 from tensordict import TensorDict
@@ -175,10 +176,11 @@ def test_an_experiment_is_the_whole_recipe_and_overrides_go_on_top():
     assert compose_train("experiment=insert_demos").task.name == "insert"
 
 
-def test_the_rewards_alone_recipe_has_no_teacher_in_its_config():
-    cfg = compose_train("experiment=stack_rl")
+@pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v1"])
+def test_the_rewards_alone_recipes_have_no_teacher_in_their_config(experiment):
+    cfg = compose_train(f"experiment={experiment}")
     assert cfg.algo == "sacx" and cfg.demos.frames == 0 and cfg.demos.ratio == 0 and cfg.demos.path is None
-    assert cfg.scheduler.name == "planner" and cfg.run_name == "stack_rl-planner-sacx-s0"
+    assert cfg.scheduler.name == "planner" and cfg.run_name == f"{experiment}-planner-sacx-s0"
 
 
 def test_an_unknown_experiment_is_refused_with_the_known_ones():

@@ -1,19 +1,16 @@
 # @package _global_
-# STACK from operator rewards alone (issue 20): SAC-X over planning operators, the planner scheduling,
-# no scripted operator, no demonstration, no state from a solved episode (demos: none, algo: sacx);
-# sized for a 2-core CPU. The levers measured on the way: bench/RESULTS.md, "STACK from rewards alone".
+# STACK from operator rewards alone (issue 37): the first recipe (stack_rl_v1) with the stack head
+# exploring at its own target entropy, at 80 k frames. No scripted operator, no demonstration, no state
+# from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU.
+# Why the entropy: with SAC's -|A| = -4 the stack head held its gripper saturated closed (-0.97, which
+# alone takes -3.8 nats), explored it by +-0.005 and never let go over the base on one seed of three
+# until 180 k frames (bench/RESULTS.md, "STACK from rewards alone on every seed").
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
-  - override /task: stack
-  - override /scheduler: planner
-  - override /demos: none
-algo: sacx
+  - stack_rl_v1
+  - _self_
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
-env:
-  rewards: rlops_graded_let_go_toward   # stack scores its cube's speed toward the goal and letting go where it stacks (envs/rewards.py)
-task:
-  episode_steps: 180      # training episodes; evaluation runs the task's own 360
-learner: {hidden: 128, batch_size: 256, lr: 1.0e-3, utd: 1.0}
-collector: {frames: 200000, warmup_frames: 5000, frames_per_batch: 500}
-eval: {every_frames: 25000, episodes: 10, operator_trials: 5}
-checkpoint: {every_frames: 10000}
+learner:
+  target_entropy: {stack: -1.0}   # the other heads keep SAC's -|A|
+collector: {frames: 80000}
+eval: {every_frames: 10000}        # the first chained >= 0.9 to 10 k frames

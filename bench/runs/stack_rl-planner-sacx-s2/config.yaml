@@ -10,6 +10,7 @@ env:
   yaw_range_deg: 15.0
   render: false
   rewards: rlops_graded_let_go_toward
+  undo_penalty: 0.0
 scheduler:
   name: planner
   fallback: open
@@ -49,12 +50,14 @@ learner:
   gamma: 0.89
   tau: 0.005
   alpha_init: 0.2
+  target_entropy:
+    stack: -1.0
   grad_clip: 10.0
   utd: 1.0
   n_step: 1
   motion_inputs: null
   device: auto
-  threads: 1
+  threads: 2
   max_nonfinite: 100
 collector:
   kind: single
@@ -64,14 +67,14 @@ collector:
     address: null
     num_cpus: null
     include_dashboard: false
-  frames: 200000
+  frames: 80000
   frames_per_batch: 500
   warmup_frames: 5000
 buffer:
   size: 1000000
   storage: memmap
 eval:
-  every_frames: 25000
+  every_frames: 10000
   episodes: 10
   operator_trials: 5
   seed: 1000
