@@ -45,11 +45,14 @@ def adam(params, lr: float) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr, fused=True)
 
 
-def target_entropies(setting, heads: tuple[str, ...], act_dim: int) -> list[float]:
+def target_entropies(setting, heads: tuple[str, ...], act_dim: int, per_operator: bool = True) -> list[float]:
     """``learner.target_entropy`` per head: null, SAC's ``-act_dim`` for every head; a number, that for
-    every head; a mapping ``{operator: value}``, those heads' own (the others ``-act_dim``)."""
+    every head; a mapping ``{operator: value}``, those heads' own (the others ``-act_dim``). Flat SAC's
+    one head (``task``) reads only its own key, so a recipe's operator values leave its baseline as SAC."""
     if setting is None or isinstance(setting, (int, float)):
         return [-float(act_dim) if setting is None else float(setting)] * len(heads)
+    if not per_operator:
+        setting = {k: v for k, v in setting.items() if k in heads}
     unknown = sorted(set(setting) - set(heads))
     if unknown:
         raise ValueError(f"learner.target_entropy names {unknown}, which are not heads of this run; "
@@ -75,7 +78,7 @@ class Learner:
             critic = MultiHeadCritic(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs,
                                      layer_norm=L.critic_layer_norm)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                             target_entropy=target_entropies(L.target_entropy, heads, act_dim),
+                                             target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),
                                              bootstrap_through_task_end=algo.per_operator)
             if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")
