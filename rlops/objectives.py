@@ -7,7 +7,8 @@ Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_functio
 (``gamma ** steps_to_next_obs`` for n-step transitions, ``rlops.nstep``),
 ``loss_actor_k = mean_b (alpha_k log pi_k(a_k | s) - min_twin Q_k(s, a_k))`` (critic weights
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy_k))``; the losses are
-summed over operators. ``target_entropy``: one value for every head (default ``-A``) or one per head. A test checks it equals K separate ``SACLoss`` instances on one batch.
+summed over operators; ``target_entropy`` is one value for every head (default ``-A``) or one per
+head. A test checks it equals K separate ``SACLoss`` instances on one batch.
 
 Two things differ from one ``SACLoss`` per operator, both because an operator is not the task:
 - ``s'`` is read from the ``bootstrap`` key (``rlops.transforms.OperatorObservation`` writes the next
