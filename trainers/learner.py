@@ -69,13 +69,12 @@ class Learner:
                  head_inputs: torch.Tensor | None = None):
         self.cfg = L
         self.device = resolve_device(L.device)
-        num_heads = len(heads)
-        self.actor = MultiHeadActor(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs)
+        self.actor = MultiHeadActor(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs)
         if algo.loss == "bc":
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
-            critic = MultiHeadCritic(obs_dim, act_dim, num_heads, L.hidden, L.activation, head_inputs=head_inputs,
+            critic = MultiHeadCritic(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs,
                                      layer_norm=L.critic_layer_norm)
             self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
                                              target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),

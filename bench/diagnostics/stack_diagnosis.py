@@ -86,9 +86,9 @@ def main():
                 running = int(td["operator"][0]) == op
                 if running:
                     opened = td["action"].clone()
-                    opened[:, 3] = 1.0
-                    q_taken, q_open = (learner.loss.critic(td["operator_obs"], a.unsqueeze(1).expand(-1, K, -1))
-                                       .min(0).values[0, op] for a in (td["action"], opened))
+                    opened[:, 3] = 1.0                     # the taken action and the same with the gripper open, in one pass
+                    actions = torch.cat([td["action"], opened]).unsqueeze(1).expand(-1, K, -1)
+                    q_taken, q_open = learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, op]
                     grip_scale = float(learner.actor(td["operator_obs"])[1][0, op, 3])
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
                 to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]
