@@ -52,6 +52,13 @@ collector:
   frames_per_batch: 200
   warmup_frames: 10000  # random actions first
 
+exploration:            # collection only: evaluation acts deterministically (rlops/exploration.py)
+  hold:                 # sometimes hold action dims at one uniform draw for a few steps, while these operators run
+    operators: []       # [stack]: its gripper let go only held open (bench/RESULTS.md); []: off
+    dims: [3]           # the cube world's gripper command (x, y, z, gripper)
+    prob: 0.05          # per step, of a hold beginning
+    steps: 5
+
 buffer:
   size: 1000000
   storage: memmap       # memmap: in <run>/buffer, restored on resume (trainers/replay.py); memory: in RAM, not kept

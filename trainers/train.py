@@ -36,6 +36,7 @@ from pathlib import Path
 import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictSequential
 from torchrl.data import TensorDictReplayBuffer
 from torchrl.modules import ProbabilisticActor
 from tqdm import tqdm
@@ -43,6 +44,7 @@ from tqdm import tqdm
 from envs.factory import CONF_DIR, load_task, make_env, planner_config
 from envs.features import OPERATOR_OBS_VERSION, head_inputs
 from envs.scripted import ScriptedOperators
+from rlops.exploration import HeldActionNoise
 from rlops.modules import operator_policy
 from rlops.nstep import NStep
 from rlops.stats import OperatorStats
@@ -81,6 +83,20 @@ def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None]:
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
     masks = torch.stack([head_inputs(task, motion=motion) for task in tasks])
     return heads, masks.any(0)
+
+
+def exploring(cfg, task: SymbolicTask, policy: ProbabilisticActor):
+    """The collecting policy: the heads, then ``exploration.hold`` where it names operators
+    (``rlops.exploration.HeldActionNoise``; evaluation acts without it)."""
+    H = cfg.exploration.hold
+    if not H.operators:
+        return policy
+    unknown = [o for o in H.operators if o not in task.operators]
+    if unknown:
+        raise ValueError(f"exploration.hold.operators names {unknown}, not operators of task={cfg.task.name}; "
+                         f"choose among {', '.join(task.operators)}")
+    noise = HeldActionNoise(H.dims, H.prob, H.steps, [task.operators.index(o) for o in H.operators])
+    return TensorDictSequential(policy, noise)
 
 
 def git_revision() -> str:
@@ -157,7 +173,7 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
         if cut is not None and cut.numel():
             buffer.extend(cut)
     policy = operator_policy(learner.acting)
-    acting = ScriptedOperators(task, cfg.task.num_cubes) if algo.scripted_acts else policy
+    acting = ScriptedOperators(task, cfg.task.num_cubes) if algo.scripted_acts else exploring(cfg, task, policy)
     collector = training_collector(cfg, acting, frames - demo_frames, max(cfg.collector.frames - frames, 0))
     with (run_dir / "run.txt").open("a") as f:      # every collector start, so a resumed run's seeds are known too
         f.write(f"collector_seeds@{frames}={','.join(map(str, collector_seeds(cfg, frames - demo_frames)))}\n")
@@ -212,7 +228,7 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
                 for key, values in out["per_operator"].items():
                     row.update({f"{key}/{name}": v for name, v in zip(heads, values.tolist())})
             row["train/nonfinite_updates"] = run.learner.nonfinite
-            if run.acting is run.policy:
+            if not run.algo.scripted_acts:
                 run.learner.sync_acting()
                 run.collector.update_policy_weights_()
         for name, s in stats.summary().items():
