@@ -32,6 +32,7 @@ def short_run(tmp_path_factory):
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.strip().splitlines()[-1] == f"run_dir={run_dir}"
+    assert "auto_register_policy_transforms" not in out.stderr      # the collector's choice is made explicitly
     return run_dir
 
 
@@ -197,6 +198,7 @@ def test_a_multiprocess_collector_trains_and_checkpoints(tmp_path, kind, overrid
     assert out.returncode == 0, out.stderr[-3000:]
     state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)
     assert state["frames"] == 300 and state["updates"] == 50       # the batches ending at 200 and 300 x 100 x 0.25
+    assert "auto_register_policy_transforms" not in out.stderr      # decided, not left to TorchRL's default
 
 
 @pytest.mark.parametrize("kind, cls", [("single", "Collector"), ("multisync", "MultiSyncCollector"),

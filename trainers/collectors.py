@@ -20,6 +20,9 @@ from envs.factory import make_env, task_config
 from trainers.algorithms import algorithm
 
 COLLECTORS = ("single", "multisync", "async", "ray")
+# The heads are feed-forward and read no ``is_init``: TorchRL's collectors must not append an
+# InitTracker to the envs (their default flips to doing so in TorchRL 0.16, with a warning until then).
+NO_POLICY_TRANSFORMS = {"auto_register_policy_transforms": False}
 WORKER_SEED_STRIDE = 10**7     # worker i's envs are seeded this far apart, so workers never share starts
 TASK_SEED_STRIDE = 10**8       # and a mix's task j's this far apart
 
@@ -44,9 +47,9 @@ def make_collector(cfg, policy, frames: int, remaining: int):
     kwargs = dict(frames_per_batch=C.frames_per_batch, total_frames=max(remaining, C.frames_per_batch),
                   init_random_frames=warmup)
     if C.kind == "multisync":
-        return MultiSyncCollector(makes, policy, **kwargs)
+        return MultiSyncCollector(makes, policy, **kwargs, **NO_POLICY_TRANSFORMS)
     if C.kind == "async":     # the envs step while the learner updates; the acting weights lag one batch
-        return MultiAsyncCollector(makes, policy, **kwargs)
+        return MultiAsyncCollector(makes, policy, **kwargs, **NO_POLICY_TRANSFORMS)
     if C.kind == "ray":      # synchronous: each batch holds one rollout of every Ray collector
         try:
             import ray  # noqa: F401
@@ -55,8 +58,9 @@ def make_collector(cfg, policy, frames: int, remaining: int):
         from torchrl.collectors.distributed import RayCollector
         ray_init = {k: v for k, v in C.ray_init.items() if v is not None}
         return RayCollector(makes, policy, num_collectors=C.workers, sync=True, collector_class=Collector,
-                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init, **kwargs)
-    return Collector(makes[0], policy, **kwargs)
+                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init,
+                            collector_kwargs=dict(NO_POLICY_TRANSFORMS), **kwargs)
+    return Collector(makes[0], policy, **kwargs, **NO_POLICY_TRANSFORMS)
 
 
 def shares(cfg) -> dict[str, float]:

@@ -27,7 +27,7 @@ from envs.factory import load_task
 from envs.features import OPERATOR_OBS_VERSION
 from envs.scripted import ScriptedOperators
 from rlops.nstep import NStep
-from trainers.collectors import env_factory, shares, task_configs
+from trainers.collectors import NO_POLICY_TRANSFORMS, env_factory, shares, task_configs
 
 DEMO_SEED_OFFSET = 10**6       # the demonstrations' env is seeded apart from the learner's
 
@@ -82,7 +82,7 @@ def _load_or_collect_task(cfg, obs_dim: int, path: Path, frames: int) -> TensorD
     task = load_task(cfg.task)
     collector = Collector(partial(env_factory, cfg, 1, cfg.seed + DEMO_SEED_OFFSET),
                           ScriptedOperators(task, cfg.task.num_cubes),
-                          frames_per_batch=cfg.collector.frames_per_batch, total_frames=frames)
+                          frames_per_batch=cfg.collector.frames_per_batch, total_frames=frames, **NO_POLICY_TRANSFORMS)
     n_step, episodes, wins = NStep(cfg.learner.n_step, cfg.learner.gamma), 0, 0
     with tqdm(total=frames, desc=f"demonstrations ({cfg.task.name})", unit="frame") as bar:
         for batch in collector:

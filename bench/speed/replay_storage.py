@@ -25,6 +25,7 @@ from bench.common import median_seconds_in_turn, options
 from envs.factory import CONF_DIR, make_env
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from rlops.objectives import MultiOperatorSACLoss
+from trainers.collectors import NO_POLICY_TRANSFORMS
 from trainers.replay import KeepKeys
 
 
@@ -32,7 +33,7 @@ def transitions(n: int):
     conf = lambda p: OmegaConf.load(CONF_DIR / p)
     make = lambda: make_env(conf("task/stack.yaml"), conf("env/tray.yaml"), conf("scheduler/planner.yaml"),
                             conf("operators/paper.yaml"), seed=0)[0]
-    collector = Collector(make, None, frames_per_batch=n, total_frames=n)
+    collector = Collector(make, None, frames_per_batch=n, total_frames=n, **NO_POLICY_TRANSFORMS)
     batch = next(iter(collector)).reshape(-1)
     collector.shutdown()
     return batch
