@@ -55,11 +55,11 @@ def make_collector(cfg, policy, frames: int, remaining: int):
             import ray  # noqa: F401
         except ImportError:
             raise ImportError("collector.kind=ray needs Ray: pip install -e '.[ray]'") from None
-        from torchrl.collectors.distributed import RayCollector
+        from trainers.ray_workers import NamedRayCollector, WorkerCollector
         ray_init = {k: v for k, v in C.ray_init.items() if v is not None}
-        return RayCollector(makes, policy, num_collectors=C.workers, sync=True, collector_class=Collector,
-                            remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init,
-                            collector_kwargs=dict(NO_POLICY_TRANSFORMS), **kwargs)
+        return NamedRayCollector(makes, policy, num_collectors=C.workers, sync=True, collector_class=WorkerCollector,
+                                 remote_configs={"num_cpus": 1, "num_gpus": 0}, ray_init_config=ray_init,
+                                 collector_kwargs=dict(NO_POLICY_TRANSFORMS), **kwargs)
     return Collector(makes[0], policy, **kwargs, **NO_POLICY_TRANSFORMS)
 
 
