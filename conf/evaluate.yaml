@@ -6,7 +6,8 @@ defaults:
 checkpoint: null
 episodes: 20
 operator_trials: 10
-seed: 1000
+seed: 5000              # the benchmarks' final evaluation (bench/RESULTS.md); never a training env's start or
+                        # the in-training evaluation's (train.yaml: eval.seed=1000)
 video: false
 wandb_mode: offline
 

@@ -2,7 +2,8 @@
 checkpoint: null
 tasks: null             # null: every task of the policy's world (conf/task/*.yaml over its PDDL domain)
 episodes: 20
-seed: 1000
+seed: 5000              # the benchmarks' final evaluation (bench/RESULTS.md); never a training env's start or
+                        # the in-training evaluation's (train.yaml: eval.seed=1000)
 
 hydra:
   run:

@@ -198,3 +198,19 @@ def test_a_benchmark_names_its_run_as_trainers_train_would():
     assert "hydra" not in cfg
     _, name = compose_run(["experiment=stack_rl", "collector.frames=100"])
     assert name == "stack_rl-planner-sacx-s0_collector.frames=100"
+
+
+def test_evaluation_defaults_to_a_seed_no_training_env_or_in_training_evaluation_starts_from():
+    """Training envs start at ``seed + frames`` of each collector start (``trainers.collectors.worker_seeds``:
+    0 and the checkpoints' frames, for training seeds 0-9), the in-training evaluation at ``eval.seed``."""
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    from trainers.collectors import worker_seeds
+    train = compose_train("experiment=stack_rl")
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        seeds = {compose(name).seed for name in ("evaluate", "evaluate_tasks")}
+    starts = {s for seed in range(10) for frames in range(0, train.collector.frames + 1, train.checkpoint.every_frames)
+              for s in worker_seeds(compose_train("experiment=stack_rl", f"seed={seed}"), frames)}
+    assert len(seeds) == 1 and not seeds & (starts | {train.eval.seed})
+    bench, (seed,) = Path(__file__).parents[1] / "bench" / "learning", seeds
+    assert all(f'"eval_seed": {seed}' in (bench / f).read_text() for f in ("learning_chained.py", "reach_from_scratch.py"))

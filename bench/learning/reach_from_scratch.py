@@ -1,8 +1,9 @@
 """Learning from scratch, then reach alone (Algorithm 2): the STACK-from-rewards recipe
 (``experiment=stack_rl``, no teacher) trained for ``frames`` (50 k), then the reach operator alone
-with deterministic actions over ``trials`` (50) trials from evaluation seeds no training env used.
+with deterministic actions over ``trials`` (50) trials from an evaluation seed no training env and
+no in-training evaluation used (``eval_seed``, 5000, as ``trainers.evaluate``'s).
 
-    python bench/learning/reach_from_scratch.py [frames=50000] [trials=50] [<training overrides> ...]
+    python bench/learning/reach_from_scratch.py [frames=50000] [trials=50] [eval_seed=5000] [<training overrides> ...]
 
 The recipe trains 180-step episodes instead of the task's 360, so twice the episode starts, where
 reach has its farthest way to go. Prints the training loop's frames/s against the env's alone and,
@@ -25,14 +26,15 @@ RECIPE = ["experiment=stack_rl", "eval.every_frames=1000000", "logging.wandb_mod
 
 
 def main():
-    args, overrides = options(__doc__, {"frames": 50000, "trials": 50, "run_dir": None, "skip_train": False},
+    args, overrides = options(__doc__, {"frames": 50000, "trials": 50, "eval_seed": 5000, "run_dir": None,
+                                        "skip_train": False},
                               passthrough=True)
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=[*RECIPE, f"collector.frames={args.frames}", *overrides])
     run_dir = Path(args.run_dir or f"runs/bench_learning/reach-s{cfg.seed}-{args.frames}")
     train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
-    env, task = trained.env(cfg.task, cfg.scheduler, seed=cfg.eval.seed)
+    env, task = trained.env(cfg.task, cfg.scheduler, seed=args.eval_seed)
     td = env.reset()
     with Stopwatch() as alone:
         for _ in range(1000):                                     # the env alone, random actions
@@ -42,7 +44,7 @@ def main():
                 td = env.reset()
     env_fps = 1000 / alone.s
     reach = task.operators.index("reach")
-    env.set_seed(cfg.eval.seed)
+    env.set_seed(args.eval_seed)
     policy = trained.policy()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         trials = [single_operator_trial(env, policy, reach) for _ in range(args.trials)]
