@@ -48,6 +48,13 @@ def test_short_training_run_writes_everything(short_run):
     assert state["frames"] == 400 and state["updates"] > 0
 
 
+def test_readme_names_every_metric_a_run_logs(short_run):
+    heads = {"open", "close", "reach", "lift", "move", "stack", "insert"}
+    logged = {"/".join("<op>" if part in heads else part for part in m.split("/")) for _, m, _ in metrics(short_run)}
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert sorted(m for m in logged if f"`{m}`" not in readme) == []
+
+
 def test_the_replay_keeps_only_what_the_loss_reads(short_run):
     from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
     replay = TensorDictReplayBuffer(storage=LazyMemmapStorage(10_000, scratch_dir=short_run / "buffer" / "storage"))
@@ -391,3 +398,21 @@ def test_a_mix_trains_each_task_at_the_fraction_of_its_own_length_the_run_uses()
     steps = {task: c.task.episode_steps for task, c in task_configs(cfg).items()}
     assert steps == {"stack": 90, "insert": 90, "stack_raised": 90, "stack_insert": 158}    # 630 / 4, rounded
     assert not {"tower3", "insert2"} & set(cfg.task_mix)      # the zero-shot tasks stay out of its mix
+
+
+def test_wandb_groups_runs_by_recipe_seeds_together_and_tags_the_experiment(tmp_path, monkeypatch):
+    import types
+    import wandb
+    from trainers.logs import RunLogger
+    from trainers.runs import compose_run
+    seen = []
+    monkeypatch.setattr(wandb, "init", lambda **kw: seen.append(kw) or types.SimpleNamespace(id="x"))
+    for args, tags in ((["experiment=stack_rl", "seed=2", "learner.utd=0.5"], ["learner.utd=0.5"]),
+                       (["experiment=stack_rl", "seed=3", "learner.utd=0.5"], ["learner.utd=0.5"]),
+                       (["task=insert", "seed=1"], [])):
+        cfg, name = compose_run(args)
+        RunLogger(tmp_path / name, cfg, None, tags)
+    assert [kw["group"] for kw in seen] == ["stack_rl-planner-sacx_learner.utd=0.5"] * 2 + ["insert-planner-sacx"]
+    assert seen[0]["tags"] == ["experiment=stack_rl", "task=stack", "scheduler=planner", "algo=sacx", "learner.utd=0.5"]
+    assert seen[2]["tags"] == ["task=insert", "scheduler=planner", "algo=sacx"]
+    assert seen[0]["name"] == "stack_rl-planner-sacx-s2_learner.utd=0.5"

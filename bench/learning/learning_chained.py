@@ -10,8 +10,9 @@ evaluate it with the planner on evaluation seeds no training env used, and recor
 Its own keys: ``episodes`` (50), ``trials`` (20), ``eval_seed`` (5000), ``run_dir``, ``skip_train``,
 ``record`` (true); every other ``key=value`` overrides the training config.
 
-Without ``experiment=`` it runs ``<task>_demos`` (``task=stack`` by default). The run lives in
-``runs/bench_chained/<name trainers.train gives it>`` (``run_dir=`` to choose; an existing run is refused unless
+Without ``experiment=`` it runs ``<task>_demos`` (``task=stack`` by default). The run lives where
+``python -m trainers.train`` with the same overrides puts it, ``runs/<name>``, so either command continues
+the other's run with ``resume=auto`` (``run_dir=`` to choose; an existing run is refused unless
 ``resume=auto``, which continues it, also to more ``collector.frames``). The final policy is evaluated with deterministic actions: chained with the
 planner over ``episodes`` episodes of the task's own length (``conf/task/<task>.yaml``), and
 each operator alone (Algorithm 2) over ``trials`` trials. A finished run's small files
@@ -42,7 +43,7 @@ def main():
     args, overrides = options(__doc__, {"episodes": 50, "trials": 20, "eval_seed": 5000, "run_dir": None,
                                         "skip_train": False, "record": True}, passthrough=True)
     cfg, name = compose_run(experiment_overrides(overrides))
-    run_dir = Path(args.run_dir or f"runs/bench_chained/{name}")
+    run_dir = Path(args.run_dir or f"runs/{name}")
     train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
     cfg, state = trained.config, trained.state

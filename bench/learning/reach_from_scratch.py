@@ -14,12 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from bench.common import Stopwatch, options, train_or_reuse
-from envs.factory import CONF_DIR
 from rlops.evaluation import single_operator_trial
+from trainers.runs import compose_run
 from trainers.trained import Trained
 
 RECIPE = ["experiment=stack_rl", "eval.every_frames=1000000", "logging.wandb_mode=offline"]
@@ -29,9 +28,8 @@ def main():
     args, overrides = options(__doc__, {"frames": 50000, "trials": 50, "eval_seed": 5000, "run_dir": None,
                                         "skip_train": False},
                               passthrough=True)
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=[*RECIPE, f"collector.frames={args.frames}", *overrides])
-    run_dir = Path(args.run_dir or f"runs/bench_learning/reach-s{cfg.seed}-{args.frames}")
+    cfg, name = compose_run([*RECIPE, f"collector.frames={args.frames}", *overrides])
+    run_dir = Path(args.run_dir or f"runs/{name}")           # where trainers.train puts the same run
     train_s = train_or_reuse(cfg, run_dir, args.skip_train)
     trained = Trained.open(run_dir)
     env, task = trained.env(cfg.task, cfg.scheduler, seed=args.eval_seed)
