@@ -6,7 +6,7 @@ defaults:
   - operators: paper
   - demos: none          # demos=scripted: demonstration-guided SAC-X (trainers/demos.py)
   - _self_
-  - experiment: null   # a whole recipe: experiment=stack_rl | stack_demos | insert_demos (conf/experiment/)
+  - experiment: null   # a whole recipe, conf/experiment/<name>.yaml (README, "Options", lists them)
 
 algo: sacx              # sacx: one head per operator, each on its own reward; sac: flat SAC on the task
                         # reward; bc: behaviour cloning of the scripted operators (frames = demonstrations);

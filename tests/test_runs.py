@@ -214,3 +214,19 @@ def test_evaluation_defaults_to_a_seed_no_training_env_or_in_training_evaluation
     assert len(seeds) == 1 and not seeds & (starts | {train.eval.seed})
     bench, (seed,) = Path(__file__).parents[1] / "bench" / "learning", seeds
     assert all(f'"eval_seed": {seed}' in (bench / f).read_text() for f in ("learning_chained.py", "reach_from_scratch.py"))
+
+
+def test_readme_lists_every_option_that_exists_and_none_that_does_not():
+    import re
+    from envs.rewards import REWARDS
+    from trainers.algorithms import ALGORITHMS
+    from trainers.collectors import COLLECTORS
+    conf = Path(__file__).parents[1] / "conf"
+    stems = lambda group: {p.stem for p in (conf / group).glob("*.yaml")}
+    exists = {"experiment": stems("experiment"), "task": stems("task"), "scheduler": stems("scheduler"),
+              "algo": set(ALGORITHMS), "env.rewards": set(REWARDS), "collector.kind": set(COLLECTORS)}
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    for option, names in exists.items():
+        row = next(line for line in readme.splitlines() if line.startswith(f"| `{option}=`"))
+        listed = set(re.findall(r"`([a-z0-9_]+)`", row.split("|")[2]))
+        assert listed == names, option

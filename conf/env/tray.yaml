@@ -3,5 +3,5 @@ backend: cpu            # cpu | gpu (ManiSkill's GPU backend, needs CUDA)
 num_envs: 1
 yaw_range_deg: 15.0     # cube spawn yaw range (+-); see docs/architecture.md, "Slots and insertion"
 render: false
-rewards: rlops           # rlops | paper (Table III as published); envs/rewards.py says what differs
+rewards: rlops           # a table of envs/rewards.py: REWARDS (paper: Table III as published; README, "Options")
 undo_penalty: 0.0       # every operator's loss per other cube it moves off a cube or out of a slot (envs/rewards.py)
