@@ -244,3 +244,14 @@ def test_callable_kwargs_build_a_callable_given_as_a_class(tmp_path, monkeypatch
         rollouts.append(instantiate(cfg.env).rollout(10, lamp_policy, break_when_any_done=False))
     plain, scaled = (r["next", "reward"] for r in rollouts)
     assert plain.abs().sum() > 0 and torch.allclose(scaled, 3.0 * plain)
+
+
+def test_every_python_block_of_the_readme_runs(tmp_path):
+    """As a reader pastes it, in a fresh interpreter outside the checkout."""
+    import re
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    assert blocks
+    for block in blocks:
+        out = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
