@@ -230,3 +230,33 @@ def test_readme_lists_every_option_that_exists_and_none_that_does_not():
         row = next(line for line in readme.splitlines() if line.startswith(f"| `{option}=`"))
         listed = set(re.findall(r"`([a-z0-9_]+)`", row.split("|")[2]))
         assert listed == names, option
+
+
+def readme_commands(module_prefix: str = "trainers.") -> list[tuple[str, list[str]]]:
+    """``(module, args)`` of every ``python -m trainers.<x>`` line of README's bash blocks (continued
+    lines joined, comments dropped)."""
+    import re
+    import shlex
+    readme = (Path(__file__).parents[1] / "README.md").read_text().replace("\\\n", " ")
+    found = []
+    for m in re.finditer(rf"python -m ({re.escape(module_prefix)}\w+)([^\n]*)", readme):
+        found.append((m.group(1), shlex.split(m.group(2), comments=True)))
+    return found
+
+
+def test_every_trainers_command_of_the_readme_composes():
+    """Each as its entry point composes it (a sweep's first job; ``<placeholders>`` filled in)."""
+    import re
+    from hydra import compose, initialize_config_dir
+    from envs.factory import CONF_DIR
+    commands = readme_commands()
+    assert len(commands) > 20
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        for module, args in commands:
+            sweep = "-m" in args
+            overrides = [re.sub(r"<[^>]+>", "placeholder", a.split(",")[0] if sweep and "," in a and "{" not in a
+                                and "[" not in a else a) for a in args if a != "-m"]
+            try:
+                compose(module.split(".")[1], overrides=overrides, return_hydra_config=True)
+            except Exception as exc:
+                raise AssertionError(f"README: python -m {module} {' '.join(args)}: {exc}") from exc
