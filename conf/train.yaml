@@ -1,4 +1,5 @@
-# SAC-X over planning operators: python -m trainers.train task=stack scheduler=planner seed=0
+# SAC-X over planning operators: python -m trainers.train experiment=stack_rl seed=0 (a measured recipe; these
+# defaults are a generic starting point no measured result uses)
 defaults:
   - task: stack
   - env: tray
@@ -40,7 +41,7 @@ learner:
 
 collector:
   kind: single          # single | multisync (env processes) | async (env processes stepping while the learner
-                        # updates: on 2 cores, workers=1 learner.threads=1) | ray (Ray actors, one machine or a cluster)
+                        # updates; 0.69x single on 2 cores, bench/RESULTS.md) | ray (Ray actors, one machine or a cluster)
   workers: 2            # multisync, async and ray
   envs: 1               # task instances in each worker's ManiSkillEnv, stepped in turn (the operator
                         # transforms run once per batch of them; bench/speed/env_throughput.py)

@@ -239,7 +239,7 @@ def readme_commands(module_prefix: str = "trainers.") -> list[tuple[str, list[st
     import shlex
     readme = (Path(__file__).parents[1] / "README.md").read_text().replace("\\\n", " ")
     found = []
-    for m in re.finditer(rf"python -m ({re.escape(module_prefix)}\w+)([^\n]*)", readme):
+    for m in re.finditer(rf"^(?:\.venv/bin/)?python -m ({re.escape(module_prefix)}\w+)([^\n]*)", readme, flags=re.M):
         found.append((m.group(1), shlex.split(m.group(2), comments=True)))
     return found
 
