@@ -255,3 +255,11 @@ def test_every_python_block_of_the_readme_runs(tmp_path):
     for block in blocks:
         out = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=300)
         assert out.returncode == 0, out.stderr[-2000:]
+
+
+@pytest.mark.parametrize("name", ["runs", "transforms_quickstart", "scheduler_comparison"])
+def test_every_notebook_is_committed_with_its_figures(name):
+    """A reader on a fresh clone sees the figures without running anything."""
+    import nbformat
+    nb = nbformat.read(Path(__file__).parents[1] / "notebooks" / f"{name}.ipynb", as_version=4)
+    assert any(o.get("output_type") == "display_data" for c in nb.cells for o in c.get("outputs", []))
