@@ -43,7 +43,8 @@ def test_ray_workers_collect_with_their_seeds_and_the_learners_weights_and_a_dea
         if len(built) == 1 and frames == 400:
             seen["remote"] = [flat(p) for p in run.collector.get_distant_attr("policy")]
             seen["acting"], seen["initial"] = flat(run.learner.acting), run.initial
-            seen["first"] = [run.buffer.storage[i]["operator_obs"] for i in range(len(run.buffer))]
+            steps = cfg.collector.frames_per_batch // WORKERS       # a sync batch splits its frames over the workers
+            seen["first"] = [run.buffer.storage[i * steps]["operator_obs"] for i in range(WORKERS)]
             ray.kill(run.collector.remote_collectors[1])
 
     monkeypatch.setattr(train_module, "build", build)
@@ -54,12 +55,11 @@ def test_ray_workers_collect_with_their_seeds_and_the_learners_weights_and_a_dea
         assert all(torch.equal(r, seen["acting"]) for r in seen["remote"])     # the learner's weights, remotely
         assert not torch.equal(seen["acting"], seen["initial"])                # after updates that changed them
         # the first batch: one rollout per worker, each from its own seed's first state
-        steps = cfg.collector.frames_per_batch // WORKERS
         for i, seed in enumerate(worker_seeds(cfg, 0)):
             env = env_factory(cfg, 1, seed)
-            assert torch.equal(env.reset()["operator_obs"][0], seen["first"][i * steps])
+            assert torch.equal(env.reset()["operator_obs"][0], seen["first"][i])
             env.close()
-        assert not torch.equal(seen["first"][0], seen["first"][steps])
+        assert not torch.equal(*seen["first"])
         assert torch.load(run_dir / ckpt.CHECKPOINT, weights_only=True)["frames"] == 400
 
         train_module.train(OmegaConf.merge(cfg, {"resume": "auto"}), run_dir)    # new workers, from the checkpoint
