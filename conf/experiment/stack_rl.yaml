@@ -1,16 +1,14 @@
 # @package _global_
-# STACK from operator rewards alone (issue 37): the first recipe (stack_rl_v1) with the stack head
-# exploring at its own target entropy, at 80 k frames. No scripted operator, no demonstration, no state
-# from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU.
-# Why the entropy: with SAC's -|A| = -4 the stack head held its gripper saturated closed (-0.97, which
-# alone takes -3.8 nats), explored it by +-0.005 and never let go over the base on one seed of three
-# until 180 k frames (bench/RESULTS.md, "STACK from rewards alone on every seed").
+# STACK from operator rewards alone (issue 37): the second recipe (stack_rl_v2: stack_rl_v1 with the stack
+# head at its own target entropy, 80 k frames) with that target at 0 instead of -1. No scripted operator, no
+# demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a
+# 2-core CPU. Why 0: at -1 seed 3's stack head placed its cube and held it, gripper -0.49 +- 0.23, never
+# past the +0.2 where the fingers let go, and chained 0.30 at 80 k; at 0 the same seed chains 0.94
+# (bench/RESULTS.md, "STACK from operator rewards alone on every seed").
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
-  - stack_rl_v1
+  - stack_rl_v2
   - _self_
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
 learner:
-  target_entropy: {stack: -1.0}   # the other heads keep SAC's -|A|
-collector: {frames: 80000}
-eval: {every_frames: 10000}        # the first chained >= 0.9 to 10 k frames
+  target_entropy: {stack: 0.0}   # the other heads keep SAC's -|A|

@@ -51,7 +51,7 @@ learner:
   tau: 0.005
   alpha_init: 0.2
   target_entropy:
-    stack: -1.0
+    stack: 0.0
   grad_clip: 10.0
   utd: 1.0
   n_step: 1
