@@ -1,5 +1,10 @@
 """Ray collectors feeding one learner (``collector.kind=ray``) on a local Ray instance, through the
-trainer's own loop: what the workers collect, with which weights, and what a dead worker does."""
+trainer's own loop: what the workers collect, with which weights, and what a dead worker does.
+The scenario runs in a process of its own (``test_in_its_own_process``): a Ray driver changes its
+process for the tests after it (in one pytest process, the kill-and-resume tests of test_runs.py
+failed after it and pass without it)."""
+from pathlib import Path
+
 import ray
 import torch
 import pytest
@@ -26,7 +31,17 @@ def flat(module) -> torch.Tensor:
     return torch.cat([p.detach().reshape(-1) for p in module.parameters()])
 
 
-def test_ray_workers_collect_with_their_seeds_and_the_learners_weights_and_a_dead_one_is_named_then_resumed(
+def test_in_its_own_process(tmp_path):
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", f"--basetemp={tmp_path}",
+                          "-o", "python_functions=scenario_*", __file__],
+                         capture_output=True, text=True, timeout=900, cwd=Path(__file__).parents[1])
+    assert out.returncode == 0, out.stdout[-4000:]
+    assert "1 passed" in out.stdout
+
+
+def scenario_ray_workers_collect_with_their_seeds_and_the_learners_weights_and_a_dead_one_is_named_then_resumed(
         tmp_path, monkeypatch):
     from trainers.collectors import env_factory, worker_seeds
     cfg, run_dir, built, seen = compose("collector.frames=600"), tmp_path / "ray", [], {}
