@@ -15,6 +15,18 @@ CORE = {"torch", "torchrl", "tensordict", "numpy", "pddl"}
 EXTRAS = {"configs", "maniskill", "train", "ray", "slurm", "all", "dev"}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def config_store_restored():
+    """This module fills Hydra's process-wide ConfigStore with TorchRL's and rlops' nodes (a ``checkpoint``
+    group among them), which no rlops entry point loads: later tests compose as the entry points do."""
+    from hydra.core.config_store import ConfigStore
+    repo = ConfigStore.instance().repo
+    before = set(repo)
+    yield
+    for group in set(repo) - before - {"hydra", "_dummy_empty_config_.yaml"}:   # Hydra's own, filled on first use
+        del repo[group]
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
