@@ -173,7 +173,7 @@ def test_an_experiment_is_the_whole_recipe_and_overrides_go_on_top():
     assert (demos.task.name, demos.task.episode_steps, demos.demos.frames, demos.collector.frames) == ("stack", 180, 20000, 150000)
     swept = compose_train("experiment=stack_demos", "scheduler=weighted", "learner.lr=3e-4")
     assert swept.run_name == "stack_demos-weighted-sacx-s0" and swept.learner.lr == 3e-4 and swept.demos.frames == 20000
-    assert compose_train("experiment=insert_demos").task.name == "insert"
+    assert compose_train("experiment=insert_demos").task.name == compose_train("experiment=insert_rl").task.name == "insert"
 
 
 @pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v2", "stack_rl_v1", "insert_rl", "cubes"])
