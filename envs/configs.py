@@ -18,6 +18,7 @@ class TrayEnvConfig(EnvConfig):
     seed: int = 0
     rewards: str = "rlops"           # rlops | paper
     undo_penalty: float = 0.0        # per other cube an operator moves off a cube or out of a slot
+    scene_objects: int = 0           # operator inputs also show this many nearest other cubes and slots
     _target_: str = "envs.factory.tray_env"
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from envs.features import OPERATOR_OBS_DIM, CubeOperatorObservation
+from envs.features import CubeOperatorObservation
 from envs.grounding import CubeGrounding
 from envs.maniskill_env import ManiSkillEnv
 from envs.rewards import CubeRewards
@@ -51,17 +51,18 @@ def make_env(task_cfg, env_cfg, scheduler_cfg, operators_cfg, seed: int = 0):
     scheduler = make_scheduler(scheduler_cfg.name, task, operators_cfg.hold_steps,
                                timeout=operators_cfg.timeout, seed=seed, **options)
     rewards = CubeRewards(task, base.num_cubes, env_cfg.rewards, env_cfg.undo_penalty)
+    features = CubeOperatorObservation(task, base.num_cubes, env_cfg.scene_objects)
     env = operator_env(base, task, CubeGrounding(task, base.num_cubes), rewards,
-                       dict(operators_cfg.hold_steps), scheduler,
-                       CubeOperatorObservation(task, base.num_cubes), OPERATOR_OBS_DIM)
+                       dict(operators_cfg.hold_steps), scheduler, features, features.dim)
     return env, task
 
 
 def tray_env(task: str = "stack", scheduler: str = "planner", num_envs: int = 1, seed: int = 0, rewards: str = "rlops",
-             undo_penalty: float = 0.0):
+             undo_penalty: float = 0.0, scene_objects: int = 0):
     """The tray task's operator env with the defaults of ``conf/`` (``env/rlops_tray`` in TorchRL's
     config store, ``envs.configs``)."""
     from omegaconf import OmegaConf
     conf = lambda group, name: OmegaConf.load(CONF_DIR / group / f"{name}.yaml")
-    env_cfg = OmegaConf.merge(conf("env", "tray"), {"num_envs": num_envs, "rewards": rewards, "undo_penalty": undo_penalty})
+    env_cfg = OmegaConf.merge(conf("env", "tray"), {"num_envs": num_envs, "rewards": rewards, "undo_penalty": undo_penalty,
+                                                    "scene_objects": scene_objects})
     return make_env(conf("task", task), env_cfg, conf("scheduler", scheduler), conf("operators", "paper"), seed=seed)[0]

@@ -150,6 +150,48 @@ def test_operator_features_are_the_same_whatever_operator_runs(make_operator_env
                      "stack": True, "insert": True}
 
 
+def test_scene_inputs_keep_their_meaning_when_a_cube_is_added(make_operator_env):
+    """One set of heads runs on 2- and 3-cube worlds: the scene rows (nearest other things first,
+    with a mask) read the same when a third cube stands far away, and shift down a row for one
+    near the TCP; the bound cube and its target never appear among them."""
+    from envs.features import OPERATOR_OBS_DIM, SCENE_OBJECT_DIM, CubeOperatorObservation
+    _, stack = make_operator_env("stack")
+    env3, tower = make_operator_env("tower3")
+    td3 = env3.reset()
+    g, c0, c1 = (tower.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    td3["binding"] = torch.tensor([[g, c0, c1]])
+    tcp = td3["state", "tcp_pos"][0]
+
+    def world(third_xyz):
+        """The 3-cube state with cube2 at ``third_xyz``, and the same state without cube2."""
+        three = td3.clone()
+        three["state", "cube_pos"][0, 2] = torch.tensor(third_xyz)
+        two = three.clone()
+        for key in ("cube_pos", "cube_quat", "cube_linvel", "cube_angvel"):
+            two["state", key] = three["state", key][:, :2]
+        two["binding"] = torch.tensor([[stack.objects.index(o) for o in ("gripper", "cube0", "cube1")]])
+        return two, three
+
+    M = 4
+    rows = lambda x: x[0, OPERATOR_OBS_DIM:].reshape(M, SCENE_OBJECT_DIM)
+    two_cubes, three_cubes = CubeOperatorObservation(stack, 2, M), CubeOperatorObservation(tower, 3, M)
+    far = [0.12, 0.12, CUBE_HALF] if float(tcp[0]) < 0 else [-0.12, -0.12, CUBE_HALF]
+    two, three = world(far)
+    a, b = two_cubes(two), three_cubes(three)
+    assert a.shape[-1] == b.shape[-1] == OPERATOR_OBS_DIM + M * SCENE_OBJECT_DIM
+    assert torch.equal(a[0, :OPERATOR_OBS_DIM], b[0, :OPERATOR_OBS_DIM])
+    ra, rb = rows(a), rows(b)
+    assert ra[:, 6:].tolist() == [[1, 1], [1, 1], [0, 0], [0, 0]]          # the 2 slots (is-slot, present), then empty
+    assert torch.allclose(ra[:2], rb[:2]) and rb[2, 6:].tolist() == [0, 1]     # cube2 after the nearer slots
+    assert torch.allclose(rb[2, :3], 10 * (torch.tensor(far) - tcp), atol=1e-5)
+    assert torch.allclose(rb[2, 3:6], 10 * (torch.tensor(far) - three["state", "cube_pos"][0, 0]), atol=1e-5)
+    near = (tcp + torch.tensor([0.0, 0.0, -0.01])).tolist()
+    two, three = world(near)
+    ra, rb = rows(two_cubes(two)), rows(three_cubes(three))
+    assert rb[0, 6:].tolist() == [0, 1] and torch.allclose(ra[:2], rb[1:3])  # the near cube first, the slots after
+    assert torch.equal(CubeOperatorObservation(tower, 3)(three), three_cubes(three)[:, :OPERATOR_OBS_DIM])
+
+
 def test_cube_orientation_input_is_the_same_whatever_face_is_up(make_operator_env):
     """A cube that rolled 90 degrees in the grasp is physically an upright cube; the heads must see
     it as one (the learned insert failed on 8 of 8 rolled cubes the scripted insert seated)."""

@@ -98,6 +98,28 @@ def test_motion_inputs_false_hides_what_reveals_the_previous_action(algo, hidden
     assert ignores_motion(make(f"algo={algo}")[0]) == hidden_by_default
 
 
+def test_scene_objects_widen_the_env_input_and_every_head_reads_them():
+    """``env.scene_objects=M`` appends M scene rows to the env's operator input, and the heads are
+    built for that width and read those columns (the reach that sweeps a tower must see it)."""
+    from omegaconf import OmegaConf
+    from envs.factory import make_env
+    from envs.features import SCENE_OBJECT_DIM
+    cfg = config("env.scene_objects=3")
+    width = OPERATOR_OBS_DIM + 3 * SCENE_OBJECT_DIM
+    env, task = make_env(cfg.task, OmegaConf.merge(cfg.env, {"num_envs": 1}), cfg.scheduler, cfg.operators)
+    td = env.rand_step(env.reset())
+    env.close()
+    assert env.observation_spec["operator_obs"].shape[-1] == td["next", "operator_obs"].shape[-1] == width
+    heads, masks = heads_of(cfg, task)
+    assert masks.shape == (len(heads), width) and masks[:, OPERATOR_OBS_DIM:].all()
+    learner = Learner(cfg.learner, algorithm(cfg.algo), width, 4, heads, masks)
+    obs = torch.randn(B, width)
+    moved = obs.clone()
+    moved[:, -SCENE_OBJECT_DIM:] += 1.0                               # the farthest scene row
+    assert not torch.allclose(learner.actor(obs)[0][:, task.operators.index("reach")],
+                              learner.actor(moved)[0][:, task.operators.index("reach")])
+
+
 def test_the_learner_does_not_import_the_cube_world():
     """The learner gets its heads' inputs from the caller; another TorchRL project's world can use it."""
     import subprocess

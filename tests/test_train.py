@@ -346,17 +346,19 @@ def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(t
     assert used == ["planner"]
 
 
-def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour(tmp_path):
+@pytest.mark.parametrize("group,name,old,new", [("learner", "critic_layer_norm", False, "true"),
+                                                ("env", "scene_objects", 0, "2")])
+def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour(tmp_path, group, name, old, new):
     from hydra import compose, initialize_config_dir
     from envs.factory import CONF_DIR
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        now, with_norm = compose("train"), compose("train", overrides=["learner.critic_layer_norm=true"])
+        now, with_option = compose("train"), compose("train", overrides=[f"{group}.{name}={new}"])
     older = OmegaConf.to_container(now, resolve=True)
-    del older["learner"]["critic_layer_norm"]                        # written before the option
+    del older[group][name]                                           # written before the option
     ckpt.save(tmp_path, {"config": older, "models": {}, "obs_version": OPERATOR_OBS_VERSION})
-    assert ckpt.load(tmp_path, now)["config"]["learner"]["critic_layer_norm"] is False
-    with pytest.raises(ckpt.CheckpointError, match="learner.critic_layer_norm: checkpoint False, now True"):
-        ckpt.load(tmp_path, with_norm)
+    assert ckpt.load(tmp_path, now)["config"][group][name] == old
+    with pytest.raises(ckpt.CheckpointError, match=f"{group}.{name}: checkpoint {old!r}, now {with_option[group][name]!r}"):
+        ckpt.load(tmp_path, with_option)
 
 
 def test_a_resumed_run_starts_from_its_checkpoint_not_from_scratch(short_run, tmp_path):

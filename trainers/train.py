@@ -81,7 +81,7 @@ def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None]:
     if not algo.per_operator:
         return heads, None
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
-    masks = torch.stack([head_inputs(task, motion=motion) for task in tasks])
+    masks = torch.stack([head_inputs(task, motion=motion, scene_objects=cfg.env.scene_objects) for task in tasks])
     return heads, masks.any(0)
 
 

@@ -1,26 +1,32 @@
-"""Why a stack head does not stack: its segments in training-like episodes, phase by phase.
+"""Why a placing head (stack, or insert with ``operator=insert``) does not place: its segments in
+training-like episodes, phase by phase.
 
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> episodes=20 seed=7000      # the learned heads, stochastic
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> episodes=20 deterministic=true
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted            # the scripted operators
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted rewards=paper   # scored by another table
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<insert run> operator=insert        # the insert head
 
 Runs the run's own training env (task, episode length, scheduler, rewards) for ``episodes``
 episodes with the learned heads acting as in training (or the scripted operators), and reads every
-step the stack operator runs. Per stack segment: where the bound cube starts and how close it gets
-to its rest point on the base (xy error; height above the rest point while within ``ON_TOP_XY``),
-whether it is ever *placed* (touching the base, off the tray), ever released over the goal, and
-stacked (the operator's success). Per phase of a step (carry, over the goal held, placed held,
-released, dropped elsewhere): steps, mean stack reward, the gripper command (its mean, its spread over
-the steps, the stack head's own pre-tanh scale on it, and by how much the stack critic values
-opening there: Q with the gripper command at +1 minus Q of the action taken), and how fast and how
-straight the xy command heads for the goal (its norm; its cosine with the goal's direction), which
-shows where the reward's optimum lies along the way and whether the head follows it. With a checkpoint, the stack critic's Q at each
-segment's first step against the discounted return the segment actually collected (a lower
-bound: it ignores what follows the segment). Last line: ``stacked=<segments stacked>/<segments>``.
+step the operator runs. Per segment: where the bound cube starts and how close it gets to its rest
+point (on the base cube, or seated in the slot: xy error; height above the rest point while within
+``ON_TOP_XY`` of a base, ``ABOVE_XY`` of a slot), whether it is ever *placed* (touching the base and
+off the tray; in a slot's throat, its centre less than half a cube above the tray), ever released
+there, its largest tilt, where it ends, and whether the operator succeeded (stacked or seated).
+Per phase of a step (carry, over the goal held, placed held, released on the goal, dropped
+elsewhere): steps, mean reward of the operator, the gripper command (its mean, its spread over the
+steps, the head's own pre-tanh scale on it, and by how much its critic values opening there: Q with
+the gripper command at +1 minus Q of the action taken), and how fast and how straight the xy command
+heads for the goal (its norm; its cosine with the goal's direction), which shows where the reward's
+optimum lies along the way and whether the head follows it. With a checkpoint, the critic's Q at
+each segment's first step against the discounted return the segment actually collected (a lower
+bound: it ignores what follows the segment). Last line: ``stacked=<segments stacked>/<segments>``
+(``inserted=`` for insert).
 """
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 
 import torch
@@ -31,32 +37,40 @@ from bench.common import options
 from envs import constants as C
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
+from envs.tray import CUBE_HALF
 from rlops.modules import operator_policy
 from trainers.learner import Learner
 from trainers.train import heads_of
 from trainers.trained import Trained
 
-PHASES = ("carry", "over_goal_held", "placed_held", "released_on_base", "dropped_elsewhere")
+PHASES = ("carry", "over_goal_held", "placed_held", "released_on_goal", "dropped_elsewhere")
 
 
-def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool]:
-    """The step's phase for the bound cube ``blk`` and base cube ``tgt``, its xy error and height
-    above the rest point (m), and whether it is placed (touching the base, not the tray)."""
+def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool, float]:
+    """The step's phase for the bound cube ``blk`` and its target ``tgt`` (a cube, or a slot past the
+    cubes), its xy error and height above the rest point (m), whether it is placed, and its tilt (deg)."""
     cube = s["cube_pos"][0, blk]
     goal = rest_point(s, torch.tensor([tgt]))[0]
     xy, dz = float((cube - goal)[:2].norm()), float(cube[2] - goal[2])
+    w, x, y, _ = s["cube_quat"][0, blk].tolist()
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
     held = bool(s["contact_cube_finger"][0, blk].any())
-    placed = bool(s["contact_cube_cube"][0, blk, tgt]) and not bool(s["contact_cube_tray"][0, blk])
+    onto_slot = tgt >= s["cube_pos"].shape[1]
+    if onto_slot:
+        placed = xy < C.ABOVE_XY and float(cube[2]) < CUBE_HALF
+    else:
+        placed = bool(s["contact_cube_cube"][0, blk, tgt]) and not bool(s["contact_cube_tray"][0, blk])
     if placed:
-        return ("placed_held" if held else "released_on_base"), xy, dz, placed
+        return ("placed_held" if held else "released_on_goal"), xy, dz, placed, tilt
     if not held:
-        return "dropped_elsewhere", xy, dz, placed
-    return ("over_goal_held" if xy < C.ON_TOP_XY else "carry"), xy, dz, placed
+        return "dropped_elsewhere", xy, dz, placed, tilt
+    over = xy < (C.ABOVE_XY if onto_slot else C.ON_TOP_XY)
+    return ("over_goal_held" if over else "carry"), xy, dz, placed, tilt
 
 
 def main():
     args = options(__doc__, {"checkpoint": "???", "episodes": 20, "seed": 7000, "deterministic": False,
-                             "policy": "learned", "rewards": None})
+                             "policy": "learned", "rewards": None, "operator": "stack"})
     trained = Trained.open(args.checkpoint)
     cfg = trained.config
     if args.rewards:
@@ -64,7 +78,9 @@ def main():
     episodes, seed = args.episodes, args.seed
     scripted = args.policy == "scripted"
     env, task = trained.env(cfg.task, cfg.scheduler, seed=seed)       # the run's own training env
-    op = task.operators.index("stack")
+    if args.operator not in task.operators:
+        raise SystemExit(f"operator={args.operator} is not one of {cfg.task.name}'s operators: {', '.join(task.operators)}")
+    op = task.operators.index(args.operator)
     binding = CubeBinding(task, env.base_env.num_cubes)
     learner = Learner(OmegaConf.merge(cfg.learner, {"device": "cpu"}), trained.algorithm,     # for its critic
                       env.observation_spec["operator_obs"].shape[-1], env.action_spec.shape[-1], *heads_of(cfg, task))
@@ -94,22 +110,24 @@ def main():
                 to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]
                 if running and current is None:
                     current = {"q0": float(q_taken), "ret": 0.0, "steps": 0, "min_xy": 1.0,
-                               "min_dz_over": None, "placed": False, "released_over": False, "stacked": False}
+                               "min_dz_over": None, "placed": False, "released_over": False, "done": False,
+                               "max_tilt": 0.0}
                 td = env.step(td)
                 if running:
                     nxt = td["next"]
-                    phase, xy, dz, placed = phase_of(nxt["state"], blk, tgt)
+                    phase, xy, dz, placed, tilt = phase_of(nxt["state"], blk, tgt)
                     r = float(nxt["reward"][0, op])
                     if current["steps"] == 0:
                         current["start_xy"], current["start_dz"] = xy, dz
                     current["ret"] += gamma ** current["steps"] * r
                     current["steps"] += 1
                     current["min_xy"] = min(current["min_xy"], xy)
-                    if xy < C.ON_TOP_XY:
+                    current["end_xy"], current["end_dz"], current["max_tilt"] = xy, dz, max(current["max_tilt"], tilt)
+                    if xy < (C.ABOVE_XY if tgt >= env.base_env.num_cubes else C.ON_TOP_XY):
                         current["min_dz_over"] = dz if current["min_dz_over"] is None else min(current["min_dz_over"], dz)
                     current["placed"] |= placed
-                    current["released_over"] |= phase == "released_on_base"
-                    current["stacked"] |= bool(nxt["operator_success"][0, op])
+                    current["released_over"] |= phase == "released_on_goal"
+                    current["done"] |= bool(nxt["operator_success"][0, op])
                     phase_steps[phase] += 1
                     phase_reward[phase] += r
                     phase_grip[phase] += float(td["action"][0, 3])
@@ -130,7 +148,7 @@ def main():
     env.close()
     print(f"policy={'scripted' if scripted else 'learned'} exploration={exploration.name} episodes={episodes} "
           f"seed={seed} frames={trained.frames} rewards={cfg.env.rewards}")
-    print("phase               steps  mean_stack_reward  mean_grip_action  grip_spread  grip_scale  "
+    print(f"phase               steps  mean_{args.operator}_reward  mean_grip_action  grip_spread  grip_scale  "
           "q_open_minus_taken  mean_|a_xy|  mean_cos(a_xy,to_goal)")
     for p in PHASES:
         n = phase_steps[p]
@@ -140,18 +158,20 @@ def main():
             print(f"{p:18s} {n:6d}  {phase_reward[p] / n:17.2f}  {mean:+16.2f}  {spread:11.3f}  "
                   f"{phase_scale[p] / n:10.3f}  {phase_open_gain[p] / n:+18.2f}  "
                   f"{phase_speed[p] / n:11.2f}  {phase_cos[p] / n:+22.2f}")
+    done = {"stack": "stacked", "insert": "inserted"}.get(args.operator, "succeeded")
     for i, s in enumerate(segments):
         over = "-" if s["min_dz_over"] is None else f"{1000 * s['min_dz_over']:6.1f}"
         print(f"segment {i:3d} steps={s['steps']:3d} start_xy={1000 * s['start_xy']:6.1f}mm "
               f"start_dz={1000 * s['start_dz']:6.1f}mm min_xy={1000 * s['min_xy']:6.1f}mm "
-              f"min_dz_over_goal={over}mm placed={int(s['placed'])} released_over={int(s['released_over'])} "
-              f"stacked={int(s['stacked'])} q0={s['q0']:6.2f} return={s['ret']:6.2f}")
+              f"min_dz_over_goal={over}mm end_xy={1000 * s['end_xy']:6.1f}mm end_dz={1000 * s['end_dz']:6.1f}mm "
+              f"max_tilt={s['max_tilt']:4.1f}deg placed={int(s['placed'])} released_over={int(s['released_over'])} "
+              f"{done}={int(s['done'])} q0={s['q0']:6.2f} return={s['ret']:6.2f}")
     n = max(len(segments), 1)
     near = sum(s["min_xy"] < C.ON_TOP_XY for s in segments)
     print(f"segments={len(segments)} mean_steps={sum(s['steps'] for s in segments) / n:.1f} "
           f"reached_xy_2cm={near} placed={sum(s['placed'] for s in segments)} "
           f"mean_q0={sum(s['q0'] for s in segments) / n:.2f} mean_return={sum(s['ret'] for s in segments) / n:.2f}")
-    print(f"stacked={sum(s['stacked'] for s in segments)}/{len(segments)}")
+    print(f"{done}={sum(s['done'] for s in segments)}/{len(segments)}")
 
 
 if __name__ == "__main__":
