@@ -64,8 +64,11 @@ CONTACT_FORCE = 1e-3                   # N: any touching pair
 # goal -> (cubes it needs, its episode steps, the towers built at reset as (upper, lower) cube pairs).
 # The last two serve a mix of training tasks (issue 22): stack onto a raised base, and a placement
 # that follows a stack, so the operators meet a tower beside the cube they work on.
+# Two more are goals no training task contains (issue 41), for zero-shot composition: a stack beside a
+# filled slot (insert_stack), and a stack onto a cube seated in a slot, a base 1 cm lower than any on the tray.
 GOALS = {"stack": (2, 360, ()), "insert": (1, 360, ()), "tower3": (3, 630, ()), "insert2": (2, 630, ()),
-         "stack_raised": (3, 360, ((1, 2),)), "stack_insert": (3, 630, ())}
+         "stack_raised": (3, 360, ((1, 2),)), "stack_insert": (3, 630, ()),
+         "insert_stack": (3, 630, ()), "stack_on_seated": (2, 630, ())}
 TOWER_GAP = 0.0005      # m: an upper cube built at reset starts this far above its base, and settles on it
 TOWER_CLEARANCE = (0.08, 0.02)   # m: a TCP start this close to a tower in xy starts this far above its top
 
@@ -406,6 +409,10 @@ def goal_success(goal: str, s: dict[str, torch.Tensor]) -> torch.Tensor:
     seat = s["cube_seated"]
     if goal == "stack_insert":
         return on_top(s, 0, 1) & seat[:, 2, 1]
+    if goal == "insert_stack":
+        return seat[:, 0, 0] & on_top(s, 1, 2)
+    if goal == "stack_on_seated":
+        return seat[:, 1, 1] & on_top(s, 0, 1)
     if goal == "insert":
         return seat[:, 0, 0]
     return (seat[:, 0, 0] & seat[:, 1, 1]) | (seat[:, 0, 1] & seat[:, 1, 0])

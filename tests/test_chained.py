@@ -13,7 +13,7 @@ from rlops.stats import OperatorStats
 
 @pytest.mark.parametrize("task_name, episodes, need", [
     ("stack", 10, 9), ("insert", 10, 9), ("tower3", 5, 4), ("insert2", 5, 4), ("stack_raised", 3, 3),
-    ("stack_insert", 3, 2)])
+    ("stack_insert", 3, 2), ("insert_stack", 3, 2), ("stack_on_seated", 3, 2)])
 def test_chained_scripted_operators_reach_the_goal(make_operator_env, task_name, episodes, need):
     env, task = make_operator_env(task_name, seed=11)
     policy = ScriptedOperators(task, env.base_env.num_cubes)

@@ -102,7 +102,7 @@ def test_one_command_evaluates_a_policy_on_every_task_of_its_world(tmp_path):
         "task=insert chained_success=0.000 episodes=1 trained=no",
         "mean_chained_success=0.500 tasks=2 unseen_mean=0.000"]
     refused = run("tasks=[stack,lamps]")
-    assert refused.returncode != 0 and "lamps are not of this policy's world; choose from insert, insert2, stack, stack_insert, stack_raised, tower3" \
+    assert refused.returncode != 0 and "lamps are not of this policy's world; choose from insert, insert2, insert_stack, stack, stack_insert, stack_on_seated, stack_raised, tower3" \
         in refused.stderr
 
 

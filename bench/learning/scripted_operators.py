@@ -1,6 +1,7 @@
 """Scripted operators as the oracle of world, grounding, success tests and scheduler.
 
     python bench/learning/scripted_operators.py [episodes=100] [tasks=[stack,insert,tower3,insert2]] [skip_chained=true]
+    python bench/learning/scripted_operators.py episodes=50 tasks=[insert_stack,stack_on_seated] skip_alone=true
 
 (1) Chained: the planner scheduler chains the scripted operators; task success over
 ``episodes`` seeded episodes per task. (2) Alone (the paper's Algorithm 2): for each operator,
@@ -18,7 +19,8 @@ from envs.factory import CONF_DIR, make_env
 from envs.scripted import ScriptedOperators
 from rlops.evaluation import single_operator_trial
 
-TARGETS = {"stack": 0.95, "insert": 0.90, "tower3": 0.80, "insert2": 0.80}
+TARGETS = {"stack": 0.95, "insert": 0.90, "tower3": 0.80, "insert2": 0.80,
+           "insert_stack": 0.80, "stack_on_seated": 0.80}    # the last two: goals no training task contains
 ALONE_TARGET = 0.95
 
 
@@ -30,7 +32,8 @@ def build(task_name: str, seed: int):
 
 
 def main():
-    args = options(__doc__, {"episodes": 100, "tasks": list(TARGETS), "seed": 0, "skip_chained": False})
+    args = options(__doc__, {"episodes": 100, "tasks": ["stack", "insert", "tower3", "insert2"], "seed": 0,
+                             "skip_chained": False, "skip_alone": False})
     rows, worst = [], float("inf")
     wall = Stopwatch()
     for name in [] if args.skip_chained else args.tasks:
@@ -41,7 +44,7 @@ def main():
         rows.append((f"{name.upper()} chained", rate, TARGETS[name]))
         worst = min(worst, rate / TARGETS[name])
         env.close()
-    for op_task in ("stack", "insert"):            # each operator in the simplest task that has it
+    for op_task in () if args.skip_alone else ("stack", "insert"):   # each operator in the simplest task that has it
         env, task, policy = build(op_task, args.seed + 1)
         ops = [op for op in task.operators if (op == "insert") == (op_task == "insert")]
         for op in ops:
