@@ -81,6 +81,16 @@ def _graded_let_go(table: dict) -> dict:
     return {**table, "stack": tuple("e1_graded_let_go" if e == "e1_release" else e for e in table["stack"])}
 
 
+def _insert_let_go(table: dict) -> dict:
+    """Insert also scores letting go in proportion to the gripper command where letting go seats the
+    cube: centred over its slot (``SLOT_XY``) less than ``DROP_HEIGHT`` above its seated rest, which is
+    inside the throat (e1_graded_let_go). Insert's own elements have no gripper term, and on scripted
+    INSERT episodes its reward was 3.41 per step held over the slot, 2.10 held in the throat and 5.55
+    released there (``bench/diagnostics/stack_diagnosis.py operator=insert policy=scripted``): the step
+    down just before the +5 of e11 that ``_graded_let_go`` removed for stack."""
+    return {**table, "insert": (*table["insert"], "e1_graded_let_go")}
+
+
 def _withdraw(table: dict) -> dict:
     """Once its cube rests where it goes, released, stack and insert score the arm rising clear of it
     (e13, up to ``WITHDRAWN`` above the cube's centre) instead of the TCP's nearness to it (e3, e4,
@@ -105,6 +115,7 @@ def _centre(table: dict) -> dict:
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),
+           "rlops_graded_let_go_toward_insert": _insert_let_go(_toward(_graded_let_go(RLOPS))),
            "rlops_withdraw": _withdraw(RLOPS), "rlops_withdraw_centre": _centre(_withdraw(RLOPS))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
             "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "penalties",
@@ -167,7 +178,8 @@ class CubeRewards:
         released = ~s["contact_cube_finger"][rows, blk].any(-1)
         goal_xy, goal_dz = (cube - goal)[:, :2].norm(dim=-1), cube[:, 2] - goal[:, 2]
         stacked = placed & released & (goal_xy < C.ON_TOP_XY)                          # the task's on_top
-        drop_zone = placed | (onto_cube & (goal_xy < C.ABOVE_XY) & (goal_dz > 0) & (goal_dz < DROP_HEIGHT))
+        drop_zone = (placed | (onto_cube & (goal_xy < C.ABOVE_XY) & (goal_dz > 0) & (goal_dz < DROP_HEIGHT))
+                     | ((tgt >= N) & (goal_xy < C.SLOT_XY) & (goal_dz < DROP_HEIGHT)))              # in a slot's throat
         slot_idx = (tgt - N).clamp(min=0, max=s["cube_seated"].shape[2] - 1)
         seated = s["cube_seated"][rows, blk, slot_idx] & (tgt >= N)                      # the task's seated
         at_lo = s["tcp_pos"] < self.lo.to(dev) + LIMIT_MARGIN

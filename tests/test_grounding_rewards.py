@@ -282,6 +282,40 @@ def test_stack_reward_peaks_placed_and_released_not_hovering(make_operator_env):
         CubeRewards(task, 2, "table4")
 
 
+def test_insert_let_go_pays_opening_only_where_letting_go_seats_the_cube(make_operator_env):
+    """rlops_graded_let_go_toward_insert: insert scores (a_g + 1) / 2 held centred in its slot's throat,
+    nothing for the same command above the throat or off centre; stack's reward is the table it extends."""
+    from envs.grounding import rest_point
+    from envs.rewards import CubeRewards
+    env, task = make_operator_env("insert")
+    td = env.reset()
+    g, c0, s0 = (task.objects.index(o) for o in ("gripper", "cube0", "slot0"))
+    k = task.operators.index("insert")
+    seat = rest_point(td["state"], torch.tensor([1]))[0]                 # slot0 is thing 1 of a one-cube world
+    held = td.clone()
+    held["binding"] = torch.tensor([[g, c0, s0]])
+    held["state", "contact_cube_finger"][0, 0] = True
+    plain, insert_let_go = CubeRewards(task, 1, "rlops_graded_let_go_toward"), CubeRewards(task, 1, "rlops_graded_let_go_toward_insert")
+    score = lambda fn, td: fn(td, td)[0][0, k].item()
+
+    def at(offset, grip):
+        out = held.clone()
+        out["state", "cube_pos"][0, 0] = seat + torch.tensor(offset)
+        out["state", "tcp_pos"][0] = out["state", "cube_pos"][0, 0]
+        out["action"] = torch.tensor([[0.0, 0.0, 0.0, grip]])
+        return out
+    in_throat = [0.001, 0.0, 0.004]
+    gain = lambda offset, grip: score(insert_let_go, at(offset, grip)) - score(plain, at(offset, grip))
+    assert gain(in_throat, 1.0) == pytest.approx(1.0, abs=1e-4) and gain(in_throat, 0.0) == pytest.approx(0.5, abs=1e-4)
+    assert gain(in_throat, -1.0) == pytest.approx(0.0, abs=1e-4)
+    assert gain([0.001, 0.0, 0.015], 1.0) == pytest.approx(0.0, abs=1e-4)     # above the throat
+    assert gain([0.006, 0.0, 0.004], 1.0) == pytest.approx(0.0, abs=1e-4)     # off the slot's centre
+    other = [o for o in task.operators if o != "insert"]
+    both = at(in_throat, 1.0)
+    r_plain, r_let_go = plain(both, both)[0][0], insert_let_go(both, both)[0][0]
+    assert torch.equal(r_plain[[task.operators.index(o) for o in other]], r_let_go[[task.operators.index(o) for o in other]])
+
+
 def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_env):
     """rlops_withdraw: placed and released, stack scores the TCP 3 cm over the cube's centre above the
     open fingers left around it (rlops the reverse: e3 and e4 pay nearness); unplaced, nothing changes."""
