@@ -116,7 +116,7 @@ class CubeOperatorObservation:
         """``[B, 8 M]``: the M things nearest the TCP other than the bound cube and its target, nearest
         first: every other cube (standing, carried or in a tower) and every slot (where a cube seated in
         it has its centre), each as its position from the TCP and from the bound cube, whether it is a
-        slot, and 1 for present; rows past the things there are stay zero. Sorted by distance with a
+        slot, and 1 for present; rows beyond the things the world has stay zero. Sorted by distance with a
         mask, an object's columns mean the same in a world of any size: a cube added beyond the M
         nearest changes nothing, one added within them shifts the farther ones down a row."""
         things = thing_pos(s)                                                           # [B, T, 3]
@@ -138,8 +138,8 @@ class CubeOperatorObservation:
 
 
 def head_inputs(task, motion: bool = True, scene_objects: int = 0) -> torch.Tensor:
-    """bool ``[K, 34 + 8 M]``: the columns operator k's head reads; every head reads the scene. The goal is read only by operators
-    whose PDDL action has a target parameter (open, stack, insert). The planner also binds a target
+    """bool ``[K, 34 + 8 M]``: the columns operator k's head reads; every head reads the scene (M rows).
+    The goal is read only by operators whose PDDL action has a target parameter (open, stack, insert). The planner also binds a target
     to reach, lift and move (the scripted operators carry toward it), but their rewards ignore it,
     and as an input it cost the learned reach head precision (see docs/architecture.md).
 
