@@ -139,9 +139,10 @@ class CubeOperatorObservation:
 
 def head_inputs(task, motion: bool = True, scene_objects: int = 0) -> torch.Tensor:
     """bool ``[K, 34 + 8 M]``: the columns operator k's head reads; every head reads the scene (M rows).
-    The goal is read only by operators whose PDDL action has a target parameter (open, stack, insert). The planner also binds a target
-    to reach, lift and move (the scripted operators carry toward it), but their rewards ignore it,
-    and as an input it cost the learned reach head precision (see docs/architecture.md).
+    The goal is read only by operators whose PDDL action has a target parameter (open, stack, insert).
+    The planner also binds a target to reach, lift and move (the scripted operators carry toward it),
+    but their rewards ignore it, and as an input it cost the learned reach head precision (see
+    docs/architecture.md).
 
     ``motion=False`` hides ``MOTION_COLUMNS`` from every head: a cloned policy copies the previous
     action they reveal instead of the teacher's rule (the copycat problem; the scripted operators
