@@ -49,13 +49,18 @@ class LearnedFor:
         return td
 
 
+def z_axis_tilt(quat) -> float:
+    """Degrees between a cube's z axis and the world's, from its quaternion (wxyz)."""
+    w, x, y, _ = quat.tolist()
+    return math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
+
+
 def describe(td, binding: CubeBinding) -> str:
     s = td["state"]
     blk, tgt = binding(td["binding"])
     b = int(blk[0].clamp(min=0))
     cube, goal = s["cube_pos"][0, b], rest_point(s, tgt)[0]
-    w, x, y, _ = s["cube_quat"][0, b].tolist()
-    tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
+    tilt = z_axis_tilt(s["cube_quat"][0, b])
     xy, dz = (cube - goal)[:2].norm().item() * 1000, (cube - goal)[2].item() * 1000
     touch = int(s["contact_cube_finger"][0, b].sum())
     tcp = (s["tcp_pos"][0] - cube).norm().item() * 1000       # reach's effect: within GRASP_DISTANCE, fingers apart

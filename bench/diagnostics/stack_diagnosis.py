@@ -26,7 +26,6 @@ bound: it ignores what follows the segment). Last line: ``stacked=<segments stac
 """
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 
 import torch
@@ -34,6 +33,7 @@ from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from bench.common import options
+from bench.diagnostics.operator_failures import z_axis_tilt
 from envs import constants as C
 from envs.grounding import CubeBinding, rest_point
 from envs.scripted import ScriptedOperators
@@ -46,17 +46,20 @@ from trainers.trained import Trained
 PHASES = ("carry", "over_goal_held", "placed_held", "released_on_goal", "dropped_elsewhere")
 
 
+def over_xy(tgt: int, num_cubes: int) -> float:
+    """How far (m, xy) from its rest point a cube counts as over its target: a base's top face, or a slot's centre."""
+    return C.ABOVE_XY if tgt >= num_cubes else C.ON_TOP_XY
+
+
 def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool, float]:
     """The step's phase for the bound cube ``blk`` and its target ``tgt`` (a cube, or a slot past the
-    cubes), its xy error and height above the rest point (m), whether it is placed, and its tilt (deg)."""
+    cubes), its xy error and height above the rest point (m), whether it is placed, and its z-axis tilt (deg)."""
     cube = s["cube_pos"][0, blk]
     goal = rest_point(s, torch.tensor([tgt]))[0]
     xy, dz = float((cube - goal)[:2].norm()), float(cube[2] - goal[2])
-    w, x, y, _ = s["cube_quat"][0, blk].tolist()
-    tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y)))))
+    tilt = z_axis_tilt(s["cube_quat"][0, blk])
     held = bool(s["contact_cube_finger"][0, blk].any())
-    onto_slot = tgt >= s["cube_pos"].shape[1]
-    if onto_slot:
+    if tgt >= s["cube_pos"].shape[1]:
         placed = xy < C.ABOVE_XY and float(cube[2]) < CUBE_HALF
     else:
         placed = bool(s["contact_cube_cube"][0, blk, tgt]) and not bool(s["contact_cube_tray"][0, blk])
@@ -64,7 +67,7 @@ def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool, float]:
         return ("placed_held" if held else "released_on_goal"), xy, dz, placed, tilt
     if not held:
         return "dropped_elsewhere", xy, dz, placed, tilt
-    over = xy < (C.ABOVE_XY if onto_slot else C.ON_TOP_XY)
+    over = xy < over_xy(tgt, s["cube_pos"].shape[1])
     return ("over_goal_held" if over else "carry"), xy, dz, placed, tilt
 
 
@@ -123,7 +126,7 @@ def main():
                     current["steps"] += 1
                     current["min_xy"] = min(current["min_xy"], xy)
                     current["end_xy"], current["end_dz"], current["max_tilt"] = xy, dz, max(current["max_tilt"], tilt)
-                    if xy < (C.ABOVE_XY if tgt >= env.base_env.num_cubes else C.ON_TOP_XY):
+                    if xy < over_xy(tgt, env.base_env.num_cubes):
                         current["min_dz_over"] = dz if current["min_dz_over"] is None else min(current["min_dz_over"], dz)
                     current["placed"] |= placed
                     current["released_over"] |= phase == "released_on_goal"
