@@ -396,7 +396,7 @@ def test_a_resumed_run_starts_from_its_checkpoint_not_from_scratch(short_run, tm
 def test_a_mix_trains_each_task_at_the_fraction_of_its_own_length_the_run_uses():
     from trainers.collectors import task_configs
     from trainers.runs import compose_run
-    cfg, name = compose_run(["experiment=cubes", "task.episode_steps=90"])       # a quarter of STACK's 360
+    cfg, name = compose_run(["experiment=cubes_rl", "task.episode_steps=90"])       # a quarter of STACK's 360
     steps = {task: c.task.episode_steps for task, c in task_configs(cfg).items()}
     assert steps == {"stack": 90, "insert": 90, "stack_raised": 90, "stack_insert": 158}    # 630 / 4, rounded
     assert not {"tower3", "insert2"} & set(cfg.task_mix)      # the zero-shot tasks stay out of its mix

@@ -1,5 +1,5 @@
 # @package _global_
-# The task mix of experiment=cubes (STACK, INSERT, STACK_RAISED, STACK_INSERT; TOWER3 and INSERT2 kept out,
+# The task mix of experiment=cubes_rl (STACK, INSERT, STACK_RAISED, STACK_INSERT; TOWER3 and INSERT2 kept out,
 # evaluated zero-shot), demonstration-guided as stack_demos: each task's share of 40 k scripted frames
 # (trainers/demos.py) makes half of every batch.
 #   python -m trainers.train experiment=cubes_demos seed=0
