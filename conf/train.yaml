@@ -23,6 +23,7 @@ learner:
   hidden: 256
   activation: relu
   critic_layer_norm: false  # LayerNorm before each critic activation (RLPD's, ManiSkill's SAC); see bench/RESULTS.md
+  crossq: false         # CrossQ (rlops/crossq.py): batch-renormalised critics, no target network, Adam betas (0.5, 0.999)
   lr: 3.0e-4
   batch_size: 256
   gamma: 0.89           # the authors' code (LfGP: 0.99)

@@ -69,6 +69,42 @@ class BatchedLayerNorm(nn.Module):
         return nn.functional.layer_norm(x, x.shape[-1:]) * w + b
 
 
+class BatchedRenorm(nn.Module):
+    """Batch renormalisation (Ioffe 2017) of the last dimension over the batch (dimension -2), with
+    statistics and an affine map per group (``[*G, 1, n]``), as CrossQ's critics use (``rlops.crossq``).
+    Batch statistics only where ``batch_stats=True`` (the critic's own update, which also moves the
+    running ones); every other call (the actor's term, diagnostics, evaluation) reads the running
+    statistics, so a small or one-sided batch never normalises itself. For ``warmup_steps`` updates
+    it is plain batch normalisation (r = 1, d = 0), as TorchRL's ``BatchRenorm1d``."""
+
+    def __init__(self, groups: tuple[int, ...], n: int, momentum: float = 0.01, max_r: float = 3.0,
+                 max_d: float = 5.0, warmup_steps: int = 10_000, eps: float = 1e-5):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(*groups, 1, n))
+        self.bias = nn.Parameter(torch.zeros(*groups, 1, n))
+        self.register_buffer("running_mean", torch.zeros(*groups, 1, n))
+        self.register_buffer("running_var", torch.ones(*groups, 1, n))
+        self.register_buffer("steps", torch.zeros((), dtype=torch.long))
+        self.momentum, self.max_r, self.max_d, self.warmup_steps, self.eps = momentum, max_r, max_d, warmup_steps, eps
+
+    def forward(self, x: torch.Tensor, detach_weights: bool = False, batch_stats: bool = False) -> torch.Tensor:
+        w, b = (self.weight.detach(), self.bias.detach()) if detach_weights else (self.weight, self.bias)
+        running_std = (self.running_var + self.eps).sqrt()
+        if not batch_stats:
+            return (x - self.running_mean) / running_std * w + b
+        mean, var = x.mean(-2, keepdim=True), x.var(-2, keepdim=True, unbiased=False)
+        std = (var + self.eps).sqrt()
+        renorm = float(self.steps >= self.warmup_steps)
+        r = 1 + renorm * ((std.detach() / running_std).clamp(1 / self.max_r, self.max_r) - 1)
+        d = renorm * ((mean.detach() - self.running_mean) / running_std).clamp(-self.max_d, self.max_d)
+        with torch.no_grad():
+            n = x.shape[-2]
+            self.running_mean.lerp_(mean, self.momentum)
+            self.running_var.lerp_(var * n / max(n - 1, 1), self.momentum)
+            self.steps += 1
+        return ((x - mean) / std * r + d) * w + b
+
+
 class HeadInputs(nn.Module):
     """Masks the observation once per distinct head input mask: ``[B, D]`` -> ``[G, B, D]``; ``gather``
     picks each head's group from a ``[G, ...]`` trunk output."""
@@ -119,12 +155,16 @@ class MultiHeadCritic(nn.Module):
     """``forward(obs, action) = value(embed(obs), action)``: ``embed`` is everything that reads the
     observation alone (the trunks and the observation's share of each head's first layer), so a loss
     that scores two action sets on one observation (SAC's critic and actor terms) embeds it once.
-    ``layer_norm``: each hidden layer normalised before its activation (RLPD's critic)."""
+    ``layer_norm``: each hidden layer normalised before its activation (RLPD's critic);
+    ``batch_renorm``: batch-renormalised there instead (CrossQ's, ``rlops.crossq``), per head input
+    group in the trunk; ``batch_stats=True`` normalises by the batch's statistics (``BatchedRenorm``)."""
 
     def __init__(self, obs_dim: int, action_dim: int, num_operators: int, hidden: int = 256,
                  act: str = "relu", num_qvalue_nets: int = 2, head_inputs: torch.Tensor | None = None,
-                 layer_norm: bool = False):
+                 layer_norm: bool = False, batch_renorm: bool = False):
         super().__init__()
+        if layer_norm and batch_renorm:
+            raise ValueError("a critic normalises by layer or by batch, not both: set layer_norm or batch_renorm")
         Q, K = num_qvalue_nets, num_operators
         self.hidden = hidden
         self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
@@ -133,32 +173,44 @@ class MultiHeadCritic(nn.Module):
         self.head1 = BatchedLinear((Q, K), hidden + action_dim, hidden)    # reads [trunk output, action]
         self.head2 = BatchedLinear((Q, K), hidden, 1)
         self.act = activation(act)
-        self.norms = nn.ModuleList([BatchedLayerNorm((Q,), hidden), BatchedLayerNorm((Q,), hidden),
-                                    BatchedLayerNorm((Q, K), hidden)]) if layer_norm else None
+        G = len(self.inputs.masks)
+        self.norms = (nn.ModuleList([BatchedLayerNorm((Q,), hidden), BatchedLayerNorm((Q,), hidden),
+                                     BatchedLayerNorm((Q, K), hidden)]) if layer_norm else
+                      nn.ModuleList([BatchedRenorm((Q, G), hidden), BatchedRenorm((Q, G), hidden),
+                                     BatchedRenorm((Q, K), hidden)]) if batch_renorm else None)
+        self.batch_renorm = batch_renorm
 
-    def _norm(self, i: int, x: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
-        return x if self.norms is None else self.norms[i](x, detach_weights)
+    def _norm(self, i: int, x: torch.Tensor, detach_weights: bool = False, batch_stats: bool = False) -> torch.Tensor:
+        if self.norms is None:
+            return x
+        if not self.batch_renorm:
+            return self.norms[i](x, detach_weights)
+        if i == 2:
+            return self.norms[i](x, detach_weights, batch_stats)
+        G = len(self.inputs.masks)                # the trunk's rows, [Q, G * B, h], per head input group
+        return self.norms[i](x.unflatten(1, (G, -1)), detach_weights, batch_stats).flatten(1, 2)
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor, action: torch.Tensor, batch_stats: bool = False) -> torch.Tensor:
         """obs ``[B, D]``, one action per operator ``[B, K, A]`` -> Q ``[2, B, K]``."""
-        return self.value(self.embed(obs), action)
+        return self.value(self.embed(obs, batch_stats), action, batch_stats=batch_stats)
 
-    def embed(self, obs: torch.Tensor) -> torch.Tensor:
+    def embed(self, obs: torch.Tensor, batch_stats: bool = False) -> torch.Tensor:
         """obs ``[B, D]`` -> the observation's share of the heads' first layer ``[2, K, B, h]``."""
         G, B = len(self.inputs.masks), obs.shape[0]
         x = self.inputs(obs).reshape(1, G * B, -1)
-        z = self.act(self._norm(0, self.trunk1(x)))
-        z = self.act(self._norm(1, self.trunk2(z))).unflatten(1, (G, B))              # [Q, G, B, h]
+        z = self.act(self._norm(0, self.trunk1(x), batch_stats=batch_stats))
+        z = self.act(self._norm(1, self.trunk2(z), batch_stats=batch_stats)).unflatten(1, (G, B))   # [Q, G, B, h]
         return batched_addmm(self.head1.bias, self.inputs.gather(z, 1), self.head1.weight[..., :self.hidden, :])
 
-    def value(self, embedded: torch.Tensor, action: torch.Tensor, detach_weights: bool = False) -> torch.Tensor:
+    def value(self, embedded: torch.Tensor, action: torch.Tensor, detach_weights: bool = False,
+              batch_stats: bool = False) -> torch.Tensor:
         """Q ``[2, B, K]`` of actions ``[B, K, A]`` on an ``embed``-ed observation; ``detach_weights``
         lets gradients reach the actions only (SAC's actor term)."""
         w_action, w2, b2 = self.head1.weight[..., self.hidden:, :], self.head2.weight, self.head2.bias
         if detach_weights:
             w_action, w2, b2 = w_action.detach(), w2.detach(), b2.detach()
         x = batched_addmm(embedded, action.transpose(0, 1).unsqueeze(0), w_action)         # [Q, K, B, h]
-        x = self.act(self._norm(2, x, detach_weights))
+        x = self.act(self._norm(2, x, detach_weights, batch_stats))
         return batched_addmm(b2, x, w2).squeeze(-1).transpose(1, 2)                          # [Q, B, K]
 
 

@@ -82,31 +82,38 @@ class MultiOperatorSACLoss(LossModule):
         loc, scale = self.actor(obs)
         return TanhNormal(loc, scale, low=-1.0, high=1.0)
 
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
+    def _transitions(self, td: TensorDictBase):
+        """``obs, next_obs, action [B, A], reward [B, K], discount, not_done [B, 1]`` of a batch."""
         keys = self.tensor_keys
-        obs = td[keys.observation]
         next_obs = td["next"].get(keys.bootstrap, None)
         next_obs = td["next", keys.observation] if next_obs is None else next_obs
-        K = self.actor.num_operators
-        alpha = self.log_alpha.detach().exp()                                          # [K]
-        reward = td["next", keys.reward]                                               # [B, K]
-        terminated = td["next", keys.terminated].float()                               # [B, 1]
+        terminated = td["next", keys.terminated].float()
         not_done = torch.ones_like(terminated) if self.bootstrap_through_task_end else 1.0 - terminated
         steps = td.get(keys.steps_to_next_obs, None)                                   # n-step returns
         discount = self.gamma if steps is None else self.gamma ** steps.float()
+        return td[keys.observation], next_obs, td[keys.action], td["next", keys.reward], discount, not_done
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs, next_obs, action, reward, discount, not_done = self._transitions(td)
+        K = self.actor.num_operators
+        alpha = self.log_alpha.detach().exp()                                          # [K]
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()
             next_value = self.target_critic(next_obs, next_action).min(0).values - alpha * next_log_prob
             target = reward + discount * not_done * next_value                        # [B, K]
-        action = td[keys.action].unsqueeze(1).expand(-1, K, -1)
         embedded = self.critic.embed(obs)                 # once for both terms: the observation is the same
-        q = self.critic.value(embedded, action)                                        # [2, B, K]
+        q = self.critic.value(embedded, action.unsqueeze(1).expand(-1, K, -1))          # [2, B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
 
         new_action, log_prob = self._policy(obs).rsample_and_log_prob()                # [B, K, A], [B, K]
         q_new = self.critic.value(embedded.detach(), new_action, detach_weights=True).min(0).values
         loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
         loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
+        return self._losses(loss_actor, loss_qvalue, loss_alpha, alpha, log_prob, q)
+
+    @staticmethod
+    def _losses(loss_actor, loss_qvalue, loss_alpha, alpha, log_prob, q) -> TensorDictBase:
+        """The terms to minimise, summed over operators, and each operator's diagnostics."""
         per_operator = {"loss_actor": loss_actor.detach(), "loss_qvalue": loss_qvalue.detach(),
                         "loss_alpha": loss_alpha.detach(), "alpha": alpha,
                         "entropy": -log_prob.detach().mean(0), "q": q.detach().mean((0, 1))}

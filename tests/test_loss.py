@@ -314,3 +314,42 @@ def test_behaviour_cloning_moves_each_head_to_its_own_labels():
         sum(v for k, v in loss(data).items() if k.startswith("loss_")).backward()
         optim.step()
     assert error() < 0.5 * before, (before, error())
+
+
+def test_batch_renorm_normalises_by_the_batch_only_in_the_critics_update_and_tracks_running_statistics():
+    from rlops.modules import BatchedRenorm
+    torch.manual_seed(0)
+    norm = BatchedRenorm((2,), 5, momentum=0.5, warmup_steps=1)
+    x = torch.randn(2, 64, 5) * 3 + 1
+    y = norm(x, batch_stats=True)                       # warm-up: plain batch normalisation, per group
+    assert torch.allclose(y.mean(-2), torch.zeros(2, 5), atol=1e-5) and torch.allclose(y.std(-2, unbiased=False), torch.ones(2, 5), atol=1e-3)
+    assert torch.allclose(norm.running_mean, 0.5 * x.mean(-2, keepdim=True))
+    one = norm(x[:, :1])                               # running statistics: a row is normalised alone as in any batch
+    assert torch.allclose(one, norm(x)[:, :1]) and norm.steps == 1
+    shifted = norm(x + 10, batch_stats=True)            # past warm-up, renormalised: d carries the shift the running mean lacks
+    assert (shifted.mean(-2) > 1).all()
+
+
+def test_crossq_scores_current_and_next_actions_in_one_normalised_pass_without_a_target_critic(fixed_noise):
+    from rlops.crossq import MultiOperatorCrossQLoss
+    torch.manual_seed(0)
+    actor, critic = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H, batch_renorm=True)
+    with pytest.raises(ValueError, match="batch_renorm=True"):
+        MultiOperatorCrossQLoss(actor, MultiHeadCritic(D, A, K, hidden=H), gamma=GAMMA)
+    loss = MultiOperatorCrossQLoss(actor, critic, gamma=GAMMA)
+    assert not hasattr(loss, "target_critic")
+    data, twin = batch(), copy.deepcopy(critic)
+    out = loss(data)
+    obs, nxt = data["operator_obs"], data["next", "operator_obs"]
+    with torch.no_grad():                                # by hand, on a copy: one pass over [s; s'], its next half the target
+        loc, scale = actor(nxt)
+        next_action = TanhNormal(loc, scale, low=-1.0, high=1.0).rsample()
+        next_log_prob = TanhNormal(loc, scale, low=-1.0, high=1.0).log_prob(next_action)
+        q_both = twin(torch.cat([obs, nxt]), torch.cat([data["action"].unsqueeze(1).expand(-1, K, -1), next_action]),
+                      batch_stats=True)
+        target = data["next", "reward"] + GAMMA * (q_both[:, B:].min(0).values - 0.2 * next_log_prob)
+        expected = (q_both[:, :B] - target).pow(2).sum(0).mean(0).sum()
+    assert torch.allclose(out["loss_qvalue"], expected, rtol=1e-4)
+    assert torch.allclose(critic.norms[0].running_mean, twin.norms[0].running_mean)    # the update moved them once
+    out["loss_actor"].backward()
+    assert all(p.grad is None for p in critic.parameters())        # the actor's term moves the actor only

@@ -167,6 +167,18 @@ def test_flat_sac_baseline_trains_on_the_task_reward(tmp_path):
     assert "alpha/task" in {m for _, m, _ in metrics(run_dir)}
 
 
+def test_a_crossq_run_learns_without_a_target_critic_its_critic_batch_renormalised(tmp_path):
+    run_dir = tmp_path / "crossq"
+    out = subprocess.run(train_cmd(run_dir, "learner.crossq=true", "collector.frames=300", "eval.every_frames=300"),
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=False)
+    loss = state["models"]["loss"]
+    assert not any(k.startswith("target_critic.") for k in loss)
+    assert loss["critic.norms.0.steps"] > 0 and loss["critic.norms.2.running_var"].ne(1).any()   # updated in training
+    assert state["optim"]["critic"]["param_groups"][0]["betas"] == (0.5, 0.999)
+
+
 def test_behaviour_cloning_learns_the_scripted_operators(tmp_path):
     run_dir = tmp_path / "bc"
     out = subprocess.run(train_cmd(run_dir, "algo=bc", "collector.frames=400", "learner.utd=0.5",
@@ -347,6 +359,7 @@ def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(t
 
 
 @pytest.mark.parametrize("group,name,old,new", [("learner", "critic_layer_norm", False, "true"),
+                                                ("learner", "crossq", False, "true"),
                                                 ("env", "scene_objects", 0, "2")])
 def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour(tmp_path, group, name, old, new):
     from hydra import compose, initialize_config_dir

@@ -13,6 +13,7 @@ import copy
 
 import torch
 
+from rlops.crossq import ADAM_BETAS, MultiOperatorCrossQLoss
 from rlops.objectives import MultiOperatorSACLoss, OperatorBCLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 
@@ -38,11 +39,11 @@ def resolve_device(name: str) -> torch.device:
     return device
 
 
-def adam(params, lr: float) -> torch.optim.Adam:
+def adam(params, lr: float, betas: tuple[float, float] = (0.9, 0.999)) -> torch.optim.Adam:
     """Adam in one fused kernel per step (CPU and CUDA): a SAC-X update 0.89x on the 2-core CPU
     (bench/speed/update_throughput.py), where torch's default, one small kernel per tensor, spent 12 %
     of the training loop in Adam."""
-    return torch.optim.Adam(params, lr=lr, fused=True)
+    return torch.optim.Adam(params, lr=lr, betas=betas, fused=True)
 
 
 def target_entropies(setting, heads: tuple[str, ...], act_dim: int, per_operator: bool = True) -> list[float]:
@@ -75,14 +76,15 @@ class Learner:
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
             critic = MultiHeadCritic(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs,
-                                     layer_norm=L.critic_layer_norm)
-            self.loss = MultiOperatorSACLoss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                                             target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),
-                                             bootstrap_through_task_end=algo.per_operator)
+                                     layer_norm=L.critic_layer_norm, batch_renorm=L.crossq)
+            loss, betas = (MultiOperatorCrossQLoss, ADAM_BETAS) if L.crossq else (MultiOperatorSACLoss, (0.9, 0.999))
+            self.loss = loss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
+                             target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),
+                             bootstrap_through_task_end=algo.per_operator)
             if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")
-            self.optim = {"actor": adam(self.actor.parameters(), L.lr), "critic": adam(critic.parameters(), L.lr),
-                          "alpha": adam([self.loss.log_alpha], L.lr)}
+            self.optim = {"actor": adam(self.actor.parameters(), L.lr, betas),
+                          "critic": adam(critic.parameters(), L.lr, betas), "alpha": adam([self.loss.log_alpha], L.lr)}
         self.loss.to(self.device)           # before any optimiser step: Adam's state follows the parameters
         self.params = [p for o in self.optim.values() for g in o.param_groups for p in g["params"]]
         self.acting = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).cpu()

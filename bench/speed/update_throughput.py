@@ -4,12 +4,14 @@
     git worktree add /tmp/before <rev> && python bench/speed/update_throughput.py against=/tmp/before
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
-heads, with torch's default Adam, with the learner's fused one, and with the fused one and
-LayerNorm critics (``learner.critic_layer_norm``; the three timed in turn); (b) K TorchRL
+heads, with torch's default Adam, with the learner's fused one, with the fused one and
+LayerNorm critics (``learner.critic_layer_norm``), and CrossQ's (``learner.crossq``: batch-renormalised
+critics scoring s and s' in one pass, no target; the four timed in turn); (b) K TorchRL
 SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update;
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
-fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>.
+fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>
+crossq_ratio=<CrossQ / fused (a)>.
 ``against=<checkout>`` also times that revision's fused (a) in a process of its own, in turn with
 this one's over three rounds (a noisy machine's runs of the script disagree by more than a change
 may gain), and prints ratio_vs_against=<this fused (a) / theirs>.
@@ -29,6 +31,7 @@ from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhN
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from bench.common import median_seconds_in_turn, options
+from rlops.crossq import ADAM_BETAS, MultiOperatorCrossQLoss
 from rlops.objectives import MultiOperatorSACLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from trainers.learner import adam
@@ -44,11 +47,11 @@ def data(B: int, K: int, reward_dims: int) -> TensorDict:
         ("next", "done"): torch.zeros(B, 1, dtype=torch.bool)}, [B])
 
 
-def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False):
-    loss = MultiOperatorSACLoss(MultiHeadActor(OBS, ACT, K, h), MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm),
-                                gamma=0.89)
+def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False, crossq: bool = False):
+    critic = MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm, batch_renorm=crossq)
+    loss = (MultiOperatorCrossQLoss if crossq else MultiOperatorSACLoss)(MultiHeadActor(OBS, ACT, K, h), critic, gamma=0.89)
     params = [p for p in loss.parameters() if p.requires_grad]
-    opt = adam(params, 3e-4) if fused else torch.optim.Adam(params, lr=3e-4)
+    opt = adam(params, 3e-4, ADAM_BETAS if crossq else (0.9, 0.999)) if fused else torch.optim.Adam(params, lr=3e-4)
     td = data(B, K, K)
 
     def step():
@@ -138,8 +141,10 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a, a_fused, a_norm = median_seconds_in_turn([multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
-                                            multi_operator_update(B, K, h, fused=True, layer_norm=True)], args.repeats)
+    a, a_fused, a_norm, a_crossq = median_seconds_in_turn(
+        [multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
+         multi_operator_update(B, K, h, fused=True, layer_norm=True), multi_operator_update(B, K, h, fused=True, crossq=True)],
+        args.repeats)
     if args.against:
         step, rounds = multi_operator_update(B, K, h, fused=True), ([], [])
         for _ in range(3):
@@ -157,10 +162,12 @@ def main():
     print(f"{'(a) MultiOperatorSACLoss, K heads in one pass':<48} {a * 1e3:>8.1f}")
     print(f"{'(a) with fused Adam (trainers.learner.adam)':<48} {a_fused * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, LayerNorm critics':<48} {a_norm * 1e3:>8.1f}")
+    print(f"{'(a) fused Adam, CrossQ (learner.crossq)':<48} {a_crossq * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
     print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}"
+          f" crossq_ratio={a_crossq / a_fused:.2f}"
           + (f" ratio_vs_against={ours / theirs:.2f}" if args.against else ""))
 
 
