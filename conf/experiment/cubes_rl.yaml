@@ -1,6 +1,6 @@
 # @package _global_
 # One set of operator heads for every goal of the cube world (issues 22, 40), from operator rewards alone: the
-# STACK recipe (experiment=stack_rl) with insert's target entropy 0 as in experiment=insert_rl, over STACK and
+# STACK recipe (experiment=stack_rl, CrossQ) with insert's target entropy 0 as in experiment=insert_rl, over STACK and
 # INSERT and two training tasks that put a tower beside the arm, STACK_RAISED (stack onto a base one cube up) and
 # STACK_INSERT (a placement after a stack). No scripted operator, no demonstration, no state from a solved
 # episode (demos: none, algo: sacx, from stack_rl_v1). Each task's training episodes are stack_rl's half of its

@@ -1,15 +1,15 @@
 # @package _global_
-# INSERT from operator rewards alone (issue 40): the STACK recipe (experiment=stack_rl) on INSERT, with the
-# insert head at its own target entropy 0 as stack's is there. No scripted operator, no demonstration, no
-# state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU. Training
-# episodes of 270 steps, as experiment=insert_demos (insert's time-out is 90 steps to stack's 60).
+# INSERT from operator rewards alone (issue 40): the third STACK recipe (experiment=stack_rl_v3, before CrossQ)
+# on INSERT, with the insert head at its own target entropy 0 as stack's is there. No scripted operator, no
+# demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core
+# CPU. Training episodes of 270 steps, as experiment=insert_demos (insert's time-out is 90 steps to stack's 60).
 #   python -m trainers.train experiment=insert_rl seed=0
 defaults:
-  - stack_rl
+  - stack_rl_v3
   - override /task: insert
   - _self_
 run_name: insert_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
 task:
   episode_steps: 270
 learner:
-  target_entropy: {insert: 0.0}   # merged with stack_rl's {stack: 0.0}; the other heads keep SAC's -|A|
+  target_entropy: {insert: 0.0}   # merged with stack_rl_v3's {stack: 0.0}; the other heads keep SAC's -|A|

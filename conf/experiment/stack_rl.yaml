@@ -1,14 +1,14 @@
 # @package _global_
-# STACK from operator rewards alone (issue 37): the second recipe (stack_rl_v2: stack_rl_v1 with the stack
-# head at its own target entropy, 80 k frames) with that target at 0 instead of -1. No scripted operator, no
-# demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a
-# 2-core CPU. Why 0: at -1 seed 3's stack head placed its cube and held it, gripper -0.49 +- 0.23, never
-# past the +0.2 where the fingers let go, and chained 0.30 at 80 k; at 0 the same seed chains 0.94
-# (bench/RESULTS.md, "STACK from operator rewards alone on every seed").
+# STACK from operator rewards alone (issue 37): the third recipe (stack_rl_v3: the stack head at its own target
+# entropy 0, 80 k frames) learned by CrossQ (learner.crossq: batch-renormalised critics, no target critic,
+# rlops/crossq.py), in 60 k frames. No scripted operator, no demonstration, no state from a solved episode
+# (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU. Why CrossQ: on the slow seed 1 the
+# stack head first succeeded at 24.5 k frames (v3: 53 k) and the chain passed 0.9 at 40 k (v3: 90 k), at
+# about v3's frames/s (bench/RESULTS.md, "CrossQ on the two slowest seeds").
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
-  - stack_rl_v2
+  - stack_rl_v3
   - _self_
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
-learner:
-  target_entropy: {stack: 0.0}   # the other heads keep SAC's -|A|
+learner: {crossq: true}
+collector: {frames: 60000}

@@ -11,6 +11,7 @@ env:
   render: false
   rewards: rlops_graded_let_go_toward
   undo_penalty: 0.0
+  scene_objects: 0
 scheduler:
   name: planner
   fallback: open
@@ -45,6 +46,7 @@ learner:
   hidden: 128
   activation: relu
   critic_layer_norm: false
+  crossq: true
   lr: 0.001
   batch_size: 256
   gamma: 0.89
@@ -67,7 +69,7 @@ collector:
     address: null
     num_cpus: null
     include_dashboard: false
-  frames: 80000
+  frames: 60000
   frames_per_batch: 500
   warmup_frames: 5000
 exploration:
