@@ -13,15 +13,15 @@ bootstrap through the task's end (``rlops.objectives``).
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from rlops.objectives import MultiOperatorSACLoss
 
-ADAM_BETAS = (0.5, 0.999)      # CrossQ's (and TorchRL's sota config): a shorter momentum for a target that moves
-
 
 class MultiOperatorCrossQLoss(MultiOperatorSACLoss):
+    adam_betas = (0.5, 0.999)   # CrossQ's (and TorchRL's sota config): a shorter momentum for a target that moves
+
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, **kwargs):
         if not critic.batch_renorm:
             raise ValueError("CrossQ needs a batch-renormalised critic: MultiHeadCritic(..., batch_renorm=True)")

@@ -52,6 +52,7 @@ class MultiOperatorSACLoss(LossModule):
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
+    adam_betas = (0.9, 0.999)       # the optimiser's for actor and critic (Adam's defaults; CrossQ's differ)
 
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
                  alpha_init: float = 0.2, target_entropy: float | Sequence[float] | None = None,

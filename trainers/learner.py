@@ -13,7 +13,7 @@ import copy
 
 import torch
 
-from rlops.crossq import ADAM_BETAS, MultiOperatorCrossQLoss
+from rlops.crossq import MultiOperatorCrossQLoss
 from rlops.objectives import MultiOperatorSACLoss, OperatorBCLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 
@@ -77,12 +77,13 @@ class Learner:
         else:
             critic = MultiHeadCritic(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs,
                                      layer_norm=L.critic_layer_norm, batch_renorm=L.crossq)
-            loss, betas = (MultiOperatorCrossQLoss, ADAM_BETAS) if L.crossq else (MultiOperatorSACLoss, (0.9, 0.999))
+            loss = MultiOperatorCrossQLoss if L.crossq else MultiOperatorSACLoss
             self.loss = loss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
                              target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),
                              bootstrap_through_task_end=algo.per_operator)
             if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")
+            betas = self.loss.adam_betas
             self.optim = {"actor": adam(self.actor.parameters(), L.lr, betas),
                           "critic": adam(critic.parameters(), L.lr, betas), "alpha": adam([self.loss.log_alpha], L.lr)}
         self.loss.to(self.device)           # before any optimiser step: Adam's state follows the parameters

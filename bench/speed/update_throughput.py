@@ -31,7 +31,7 @@ from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhN
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from bench.common import median_seconds_in_turn, options
-from rlops.crossq import ADAM_BETAS, MultiOperatorCrossQLoss
+from rlops.crossq import MultiOperatorCrossQLoss
 from rlops.objectives import MultiOperatorSACLoss
 from rlops.modules import MultiHeadActor, MultiHeadCritic
 from trainers.learner import adam
@@ -51,7 +51,7 @@ def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False
     critic = MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm, batch_renorm=crossq)
     loss = (MultiOperatorCrossQLoss if crossq else MultiOperatorSACLoss)(MultiHeadActor(OBS, ACT, K, h), critic, gamma=0.89)
     params = [p for p in loss.parameters() if p.requires_grad]
-    opt = adam(params, 3e-4, ADAM_BETAS if crossq else (0.9, 0.999)) if fused else torch.optim.Adam(params, lr=3e-4)
+    opt = adam(params, 3e-4, loss.adam_betas) if fused else torch.optim.Adam(params, lr=3e-4)
     td = data(B, K, K)
 
     def step():
