@@ -32,6 +32,7 @@ learner:
   target_entropy: null  # SAC's -|A| for every head; a number for all; {stack: -1.0}: a head's own (its exploration)
   grad_clip: 10.0
   utd: 1.0              # gradient updates per env frame
+  policy_delay: 1       # the actor and temperatures step on every d-th update, the critic on each (CrossQ's: 3)
   n_step: 1             # n-step returns (1: the authors' one-step targets)
   motion_inputs: null   # operator heads read the TCP's and cube's velocities, the controller's lead and the
                         # last gripper command (true) or not (false); null: true for sacx, false for bc/dagger,

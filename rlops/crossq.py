@@ -28,7 +28,7 @@ class MultiOperatorCrossQLoss(MultiOperatorSACLoss):
         super().__init__(actor, critic, **kwargs)
         del self.target_critic
 
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
+    def forward(self, td: TensorDictBase, actor: bool = True) -> TensorDictBase:
         obs, next_obs, action, reward, discount, not_done = self._transitions(td)
         K, B = self.actor.num_operators, obs.shape[0]
         alpha = self.log_alpha.detach().exp()                                          # [K]
@@ -39,14 +39,14 @@ class MultiOperatorCrossQLoss(MultiOperatorSACLoss):
         q, q_next = q_both[:, :B], q_both[:, B:].detach()
         target = reward + discount * not_done * (q_next.min(0).values - alpha * next_log_prob)   # [B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
+        if not actor:
+            return self._losses(loss_qvalue, q)
 
         new_action, log_prob = self._policy(obs).rsample_and_log_prob()                # [B, K, A], [B, K]
         with torch.no_grad():
             embedded = self.critic.embed(obs)                                          # running statistics
         q_new = self.critic.value(embedded, new_action, detach_weights=True).min(0).values
-        loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
-        loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
-        return self._losses(loss_actor, loss_qvalue, loss_alpha, alpha, log_prob, q)
+        return self._losses(loss_qvalue, q, *self._actor_terms(alpha, log_prob, q_new))
 
     def update_target(self, tau: float):
         """Nothing to update: CrossQ bootstraps from the critic itself."""

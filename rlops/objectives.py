@@ -94,7 +94,9 @@ class MultiOperatorSACLoss(LossModule):
         discount = self.gamma if steps is None else self.gamma ** steps.float()
         return td[keys.observation], next_obs, td[keys.action], td["next", keys.reward], discount, not_done
 
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
+    def forward(self, td: TensorDictBase, actor: bool = True) -> TensorDictBase:
+        """The critic's term, and the actor's and temperatures' unless ``actor=False`` (a policy-delayed
+        update, ``learner.policy_delay``: those terms are neither computed nor returned)."""
         obs, next_obs, action, reward, discount, not_done = self._transitions(td)
         K = self.actor.num_operators
         alpha = self.log_alpha.detach().exp()                                          # [K]
@@ -105,21 +107,30 @@ class MultiOperatorSACLoss(LossModule):
         embedded = self.critic.embed(obs)                 # once for both terms: the observation is the same
         q = self.critic.value(embedded, action.unsqueeze(1).expand(-1, K, -1))          # [2, B, K]
         loss_qvalue = (q - target).pow(2).sum(0).mean(0)                               # [K]
+        if not actor:
+            return self._losses(loss_qvalue, q)
 
         new_action, log_prob = self._policy(obs).rsample_and_log_prob()                # [B, K, A], [B, K]
         q_new = self.critic.value(embedded.detach(), new_action, detach_weights=True).min(0).values
+        return self._losses(loss_qvalue, q, *self._actor_terms(alpha, log_prob, q_new))
+
+    def _actor_terms(self, alpha, log_prob, q_new):
+        """``loss_actor, loss_alpha [K]`` and what they read, from the new actions' log-probabilities and values."""
         loss_actor = (alpha * log_prob - q_new).mean(0)                                 # [K]
         loss_alpha = (-self.log_alpha * (log_prob.detach() + self.target_entropy)).mean(0)
-        return self._losses(loss_actor, loss_qvalue, loss_alpha, alpha, log_prob, q)
+        return loss_actor, loss_alpha, alpha, log_prob
 
     @staticmethod
-    def _losses(loss_actor, loss_qvalue, loss_alpha, alpha, log_prob, q) -> TensorDictBase:
-        """The terms to minimise, summed over operators, and each operator's diagnostics."""
-        per_operator = {"loss_actor": loss_actor.detach(), "loss_qvalue": loss_qvalue.detach(),
-                        "loss_alpha": loss_alpha.detach(), "alpha": alpha,
-                        "entropy": -log_prob.detach().mean(0), "q": q.detach().mean((0, 1))}
-        return TensorDict({"loss_actor": loss_actor.sum(), "loss_qvalue": loss_qvalue.sum(),
-                           "loss_alpha": loss_alpha.sum(), "per_operator": per_operator}, batch_size=[])
+    def _losses(loss_qvalue, q, loss_actor=None, loss_alpha=None, alpha=None, log_prob=None) -> TensorDictBase:
+        """The terms to minimise, summed over operators, and each operator's diagnostics (the critic's
+        alone on a policy-delayed update)."""
+        per_operator = {"loss_qvalue": loss_qvalue.detach(), "q": q.detach().mean((0, 1))}
+        losses = {"loss_qvalue": loss_qvalue.sum()}
+        if loss_actor is not None:
+            per_operator.update({"loss_actor": loss_actor.detach(), "loss_alpha": loss_alpha.detach(),
+                                 "alpha": alpha, "entropy": -log_prob.detach().mean(0)})
+            losses.update({"loss_actor": loss_actor.sum(), "loss_alpha": loss_alpha.sum()})
+        return TensorDict({**losses, "per_operator": per_operator}, batch_size=[])
 
     @torch.no_grad()
     def update_target(self, tau: float):

@@ -144,3 +144,21 @@ def test_a_head_of_its_own_target_entropy_moves_its_temperature_the_other_way():
         make("learner.target_entropy={stak:-1.0}")
     flat, _ = make("algo=sac", "learner.target_entropy={stack:-1.0}")      # a recipe's baseline stays SAC
     assert flat.loss.target_entropy.tolist() == [-4.0]
+
+
+@pytest.mark.parametrize("crossq", ["false", "true"])
+def test_with_a_policy_delay_the_actor_and_temperatures_step_on_every_dth_update_the_critic_on_each(crossq):
+    learner, K = make("learner.policy_delay=3", f"learner.crossq={crossq}")
+    snapshot = lambda: ([p.clone() for p in learner.actor.parameters()], learner.loss.log_alpha.clone(),
+                        [p.clone() for p in learner.loss.critic.parameters()])
+    changed = lambda a, b: any(not torch.equal(x, y) for x, y in zip(a, b))
+    moved = []
+    for _ in range(4):
+        actor, alpha, critic = snapshot()
+        out = learner.update(batch(K))
+        now = snapshot()
+        moved.append((changed(actor, now[0]), not torch.equal(alpha, now[1]), changed(critic, now[2]), "loss_actor" in out.keys()))
+    assert moved == [(True, True, True, True), (False, False, True, False), (False, False, True, False), (True, True, True, True)]
+    assert make("learner.policy_delay=3")[0].state_dict()["steps"] == 0 and learner.state_dict()["steps"] == 4
+    with pytest.raises(ValueError, match="policy_delay=0"):
+        make("learner.policy_delay=0")

@@ -360,6 +360,7 @@ def test_evaluation_chains_with_the_planner_whatever_scheduler_trained_the_run(t
 
 @pytest.mark.parametrize("group,name,old,new", [("learner", "critic_layer_norm", False, "true"),
                                                 ("learner", "crossq", False, "true"),
+                                                ("learner", "policy_delay", 1, "3"),
                                                 ("env", "scene_objects", 0, "2")])
 def test_a_checkpoint_from_before_an_option_existed_resumes_as_its_old_behaviour(tmp_path, group, name, old, new):
     from hydra import compose, initialize_config_dir

@@ -6,6 +6,8 @@ The networks, the loss, the optimisers and every sampled batch live on ``learner
 collector steps one env at a time (``acting``: the actor itself on a CPU learner, else a CPU copy
 refreshed by ``sync_acting``). An update whose loss or gradient is not finite changes nothing and
 is counted; ``learner.max_nonfinite`` of them in a row stop the run (its last checkpoint is kept).
+``learner.policy_delay`` d: the actor and the temperatures take a step on every d-th update only, the
+critic on every one (CrossQ's and TD3's delay; the actor's terms are not computed in between).
 """
 from __future__ import annotations
 
@@ -89,11 +91,19 @@ class Learner:
         self.loss.to(self.device)           # before any optimiser step: Adam's state follows the parameters
         self.params = [p for o in self.optim.values() for g in o.param_groups for p in g["params"]]
         self.acting = self.actor if self.device.type == "cpu" else copy.deepcopy(self.actor).cpu()
-        self.nonfinite, self._in_a_row = 0, 0
+        if int(L.policy_delay) < 1:
+            raise ValueError(f"learner.policy_delay={L.policy_delay}: the actor steps on every d-th update, d >= 1 "
+                             "(1: every update)")
+        self.nonfinite, self._in_a_row, self.steps = 0, 0, 0
 
     def update(self, batch) -> dict | None:
-        """One gradient step on ``batch``; None (and nothing changed) when it was not finite."""
-        out = self.loss(batch.to(self.device))
+        """One gradient step on ``batch``; None (and nothing changed) when it was not finite. A
+        policy-delayed update's out holds the critic's terms only."""
+        self.steps += 1
+        if isinstance(self.loss, MultiOperatorSACLoss):
+            out = self.loss(batch.to(self.device), actor=(self.steps - 1) % int(self.cfg.policy_delay) == 0)
+        else:
+            out = self.loss(batch.to(self.device))
         for opt in self.optim.values():
             opt.zero_grad()
         total = sum(v for k, v in out.items() if k.startswith("loss_"))
@@ -120,10 +130,12 @@ class Learner:
 
     def state_dict(self) -> dict:
         return {"models": {"loss": self.loss.state_dict(), "actor": self.actor.state_dict()},
-                "actor_args": self.actor.init_args, "optim": {k: o.state_dict() for k, o in self.optim.items()}}
+                "actor_args": self.actor.init_args, "optim": {k: o.state_dict() for k, o in self.optim.items()},
+                "steps": self.steps}
 
     def load_state_dict(self, state: dict):
         self.loss.load_state_dict(state["models"]["loss"])
         for name, opt in self.optim.items():
             opt.load_state_dict(state["optim"][name])
+        self.steps = state.get("steps", 0)          # the policy delay's phase (checkpoints before it: no delay)
         self.sync_acting()

@@ -221,7 +221,8 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
         if run.frames >= run.learning_starts:
             for _ in range(max(int(batch.numel() * cfg.learner.utd), 1)):
                 done_update = run.learner.update(run.sampler.sample())
-                out = out if done_update is None else done_update
+                if done_update is not None:       # the latest of each term (a policy-delayed update has the critic's)
+                    out = done_update if out is None else out.update(done_update)
                 run.updates += 1
             if out is not None:
                 row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})

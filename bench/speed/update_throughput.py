@@ -5,13 +5,14 @@
 
 (a) one update (forward, backward, Adam step, soft target update) of MultiOperatorSACLoss with K
 heads, with torch's default Adam, with the learner's fused one, with the fused one and
-LayerNorm critics (``learner.critic_layer_norm``), and CrossQ's (``learner.crossq``: batch-renormalised
-critics scoring s and s' in one pass, no target; the four timed in turn); (b) K TorchRL
+LayerNorm critics (``learner.critic_layer_norm``), CrossQ's (``learner.crossq``: batch-renormalised
+critics scoring s and s' in one pass, no target), and CrossQ's with the actor stepping on every third
+update (``learner.policy_delay=3``, per update; the five timed in turn); (b) K TorchRL
 SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update;
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
 fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>
-crossq_ratio=<CrossQ / fused (a)>.
+crossq_ratio=<CrossQ / fused (a)> policy_delay_ratio=<CrossQ, delay 3 / CrossQ>.
 ``against=<checkout>`` also times that revision's fused (a) in a process of its own, in turn with
 this one's over three rounds (a noisy machine's runs of the script disagree by more than a change
 may gain), and prints ratio_vs_against=<this fused (a) / theirs>.
@@ -47,7 +48,9 @@ def data(B: int, K: int, reward_dims: int) -> TensorDict:
         ("next", "done"): torch.zeros(B, 1, dtype=torch.bool)}, [B])
 
 
-def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False, crossq: bool = False):
+def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False, crossq: bool = False,
+                          policy_delay: int = 1):
+    """One update's step; with ``policy_delay`` d, d updates of which the first alone has the actor's terms."""
     critic = MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm, batch_renorm=crossq)
     loss = (MultiOperatorCrossQLoss if crossq else MultiOperatorSACLoss)(MultiHeadActor(OBS, ACT, K, h), critic, gamma=0.89)
     params = [p for p in loss.parameters() if p.requires_grad]
@@ -55,11 +58,12 @@ def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False
     td = data(B, K, K)
 
     def step():
-        out = loss(td)
-        opt.zero_grad()
-        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
-        opt.step()
-        loss.update_target(0.005)
+        for i in range(policy_delay):
+            out = loss(td, actor=i == 0)
+            opt.zero_grad()
+            sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+            opt.step()
+            loss.update_target(0.005)
     return step
 
 
@@ -141,10 +145,12 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a, a_fused, a_norm, a_crossq = median_seconds_in_turn(
+    a, a_fused, a_norm, a_crossq, a_delayed = median_seconds_in_turn(
         [multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
-         multi_operator_update(B, K, h, fused=True, layer_norm=True), multi_operator_update(B, K, h, fused=True, crossq=True)],
+         multi_operator_update(B, K, h, fused=True, layer_norm=True), multi_operator_update(B, K, h, fused=True, crossq=True),
+         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=3)],
         args.repeats)
+    a_delayed /= 3                                                     # per update
     if args.against:
         step, rounds = multi_operator_update(B, K, h, fused=True), ([], [])
         for _ in range(3):
@@ -163,11 +169,12 @@ def main():
     print(f"{'(a) with fused Adam (trainers.learner.adam)':<48} {a_fused * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, LayerNorm critics':<48} {a_norm * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, CrossQ (learner.crossq)':<48} {a_crossq * 1e3:>8.1f}")
+    print(f"{'(a) CrossQ, policy delay 3 (learner.policy_delay)':<48} {a_delayed * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
     print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}"
-          f" crossq_ratio={a_crossq / a_fused:.2f}"
+          f" crossq_ratio={a_crossq / a_fused:.2f} policy_delay_ratio={a_delayed / a_crossq:.2f}"
           + (f" ratio_vs_against={ours / theirs:.2f}" if args.against else ""))
 
 
