@@ -339,10 +339,11 @@ def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_e
     assert score(withdraw, held) == pytest.approx(score(plain, held), abs=1e-4)
 
 
-def test_centre_pays_stack_for_a_cube_centred_on_its_base(make_operator_env):
-    """rlops_withdraw_centre: a cube placed 2 mm off its base's centre scores stack about 2 per step more
-    than one placed 13 mm off (the learned stack's offset on TOWER3); rlops_withdraw tells them apart
-    by e10 alone."""
+@pytest.mark.parametrize("base", ["rlops_withdraw", "rlops_graded_let_go_toward"])
+def test_centre_pays_stack_for_a_cube_centred_on_its_base(make_operator_env, base):
+    """<base>_centre: a cube placed 2 mm off its base's centre scores stack about 2 per step more than
+    one placed 13 mm off (the learned stack's offset on TOWER3, and stack_rl's on STACK); <base> tells
+    them apart by e10 alone."""
     from envs.rewards import CubeRewards
     env, task = make_operator_env("stack")
     td = env.reset()
@@ -355,8 +356,8 @@ def test_centre_pays_stack_for_a_cube_centred_on_its_base(make_operator_env):
         p["action"], p["binding"] = torch.tensor([[0.0, 0.0, 0.0, 1.0]]), torch.tensor([[g, c0, c1]])
         return p
     score = lambda fn, td: fn(td, td)[0][0, k].item()
-    withdraw, centre = CubeRewards(task, 2, "rlops_withdraw"), CubeRewards(task, 2, "rlops_withdraw_centre")
-    assert score(withdraw, placed(0.002)) - score(withdraw, placed(0.013)) < 0.2
+    plain, centre = CubeRewards(task, 2, base), CubeRewards(task, 2, f"{base}_centre")
+    assert score(plain, placed(0.002)) - score(plain, placed(0.013)) < 0.2
     assert score(centre, placed(0.002)) - score(centre, placed(0.013)) > 1.8
 
 
