@@ -159,6 +159,6 @@ def test_with_a_policy_delay_the_actor_and_temperatures_step_on_every_dth_update
         now = snapshot()
         moved.append((changed(actor, now[0]), not torch.equal(alpha, now[1]), changed(critic, now[2]), "loss_actor" in out.keys()))
     assert moved == [(True, True, True, True), (False, False, True, False), (False, False, True, False), (True, True, True, True)]
-    assert make("learner.policy_delay=3")[0].state_dict()["steps"] == 0 and learner.state_dict()["steps"] == 4
+    assert make("learner.policy_delay=3")[0].state_dict()["updates"] == 0 and learner.state_dict()["updates"] == 4
     with pytest.raises(ValueError, match="policy_delay=0"):
         make("learner.policy_delay=0")

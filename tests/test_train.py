@@ -400,7 +400,7 @@ def test_a_resumed_run_starts_from_its_checkpoint_not_from_scratch(short_run, tm
             assert all(torch.equal(v, moments[i][m]) for i, s in saved["optim"][name]["state"].items()
                        for m, v in s.items())
         assert torch.equal(torch.get_rng_state(), saved["rng"]["torch"])
-        assert (run.frames, run.updates, run.learner.nonfinite) == (saved["frames"], saved["updates"], 3)
+        assert (run.frames, run.learner.updates, run.learner.nonfinite) == (saved["frames"], saved["updates"], 3)
         assert run.logger.id == saved["wandb_id"] and len(run.buffer) == 400
     finally:
         run.collector.shutdown()

@@ -94,14 +94,14 @@ class Learner:
         if int(L.policy_delay) < 1:
             raise ValueError(f"learner.policy_delay={L.policy_delay}: the actor steps on every d-th update, d >= 1 "
                              "(1: every update)")
-        self.nonfinite, self._in_a_row, self.steps = 0, 0, 0
+        self.nonfinite, self._in_a_row, self.updates = 0, 0, 0     # updates: tried, finite or not
 
     def update(self, batch) -> dict | None:
         """One gradient step on ``batch``; None (and nothing changed) when it was not finite. A
         policy-delayed update's out holds the critic's terms only."""
-        self.steps += 1
+        self.updates += 1
         if isinstance(self.loss, MultiOperatorSACLoss):
-            out = self.loss(batch.to(self.device), actor=(self.steps - 1) % int(self.cfg.policy_delay) == 0)
+            out = self.loss(batch.to(self.device), actor=(self.updates - 1) % int(self.cfg.policy_delay) == 0)
         else:
             out = self.loss(batch.to(self.device))
         for opt in self.optim.values():
@@ -131,11 +131,11 @@ class Learner:
     def state_dict(self) -> dict:
         return {"models": {"loss": self.loss.state_dict(), "actor": self.actor.state_dict()},
                 "actor_args": self.actor.init_args, "optim": {k: o.state_dict() for k, o in self.optim.items()},
-                "steps": self.steps}
+                "updates": self.updates}
 
     def load_state_dict(self, state: dict):
         self.loss.load_state_dict(state["models"]["loss"])
         for name, opt in self.optim.items():
             opt.load_state_dict(state["optim"][name])
-        self.steps = state.get("steps", 0)          # the policy delay's phase (checkpoints before it: no delay)
+        self.updates = state["updates"]             # also the policy delay's phase
         self.sync_acting()

@@ -127,12 +127,11 @@ class Run:
     logger: RunLogger
     learning_starts: int
     frames: int = 0                       # env frames spent, demonstrations counted or not
-    updates: int = 0
 
     def save(self):
         """The buffer's metadata first: the checkpoint, written last, is the record."""
         state = {"config": ckpt.comparable(self.cfg), "obs_version": OPERATOR_OBS_VERSION, "frames": self.frames,
-                 "updates": self.updates, "wandb_id": self.logger.id, "nonfinite": self.learner.nonfinite,
+                 "wandb_id": self.logger.id, "nonfinite": self.learner.nonfinite,
                  "replay": replay_state(self.buffer, self.run_dir), "n_step": self.n_step.state_dict(),
                  "rng": ckpt.rng_state(), **self.learner.state_dict()}
         if self.scheduler is not None:
@@ -163,11 +162,11 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
     buffer = open_replay(cfg, run_dir, state and state["replay"], learner.loss.in_keys)
     demos = load_or_collect(cfg, obs_dim, run_dir, learner.loss.in_keys) if cfg.demos.frames else None
     demo_frames = len(demos) if demos is not None and cfg.demos.count_in_budget else 0
-    n_step, frames, updates = NStep(L.n_step, L.gamma), demo_frames, 0
+    n_step, frames = NStep(L.n_step, L.gamma), demo_frames
     if state is not None:
         learner.load_state_dict(state)
         ckpt.set_rng_state(state["rng"])
-        frames, updates, learner.nonfinite = state["frames"], state["updates"], state["nonfinite"]
+        frames, learner.nonfinite = state["frames"], state["nonfinite"]
         n_step.load_state_dict(state["n_step"])
         cut = n_step.flush()      # steps waiting for their n-step window: the restarted envs cut their episodes
         if cut is not None and cut.numel():
@@ -187,7 +186,7 @@ def build(cfg: DictConfig, run_dir: Path, state: dict | None, tags: list[str] = 
                ScriptedLabels(task, cfg.task.num_cubes) if algo.scripted_labels else None,
                buffer, MixedSampler(buffer, demos, L.batch_size, cfg.demos.ratio), n_step, collector, scheduler,
                eval_envs, RunLogger(run_dir, cfg, state, list(tags)),
-               demo_frames + algo.learning_starts(cfg), frames, updates)
+               demo_frames + algo.learning_starts(cfg), frames)
 
 
 def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
@@ -223,7 +222,6 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
                 done_update = run.learner.update(run.sampler.sample())
                 if done_update is not None:       # the latest of each term (a policy-delayed update has the critic's)
                     out = done_update if out is None else out.update(done_update)
-                run.updates += 1
             if out is not None:
                 row.update({f"loss/{k}": v.item() for k, v in out.items() if k.startswith("loss_")})
                 for key, values in out["per_operator"].items():

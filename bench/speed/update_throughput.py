@@ -38,6 +38,7 @@ from rlops.modules import MultiHeadActor, MultiHeadCritic
 from trainers.learner import adam
 
 OBS, ACT = 48, 4
+DELAY = 3                   # the policy delay timed (CrossQ's)
 
 
 def data(B: int, K: int, reward_dims: int) -> TensorDict:
@@ -148,9 +149,9 @@ def main():
     a, a_fused, a_norm, a_crossq, a_delayed = median_seconds_in_turn(
         [multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
          multi_operator_update(B, K, h, fused=True, layer_norm=True), multi_operator_update(B, K, h, fused=True, crossq=True),
-         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=3)],
+         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=DELAY)],
         args.repeats)
-    a_delayed /= 3                                                     # per update
+    a_delayed /= DELAY                                                 # per update
     if args.against:
         step, rounds = multi_operator_update(B, K, h, fused=True), ([], [])
         for _ in range(3):
@@ -169,7 +170,7 @@ def main():
     print(f"{'(a) with fused Adam (trainers.learner.adam)':<48} {a_fused * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, LayerNorm critics':<48} {a_norm * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, CrossQ (learner.crossq)':<48} {a_crossq * 1e3:>8.1f}")
-    print(f"{'(a) CrossQ, policy delay 3 (learner.policy_delay)':<48} {a_delayed * 1e3:>8.1f}")
+    print(f"{f'(a) CrossQ, policy delay {DELAY} (learner.policy_delay)':<48} {a_delayed * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
