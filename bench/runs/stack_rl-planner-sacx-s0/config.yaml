@@ -9,7 +9,7 @@ env:
   num_envs: 1
   yaw_range_deg: 15.0
   render: false
-  rewards: rlops_graded_let_go_toward
+  rewards: rlops_graded_let_go_toward_centre
   undo_penalty: 0.0
   scene_objects: 0
 scheduler:
@@ -56,6 +56,7 @@ learner:
     stack: 0.0
   grad_clip: 10.0
   utd: 1.0
+  policy_delay: 1
   n_step: 1
   motion_inputs: null
   device: auto

@@ -9,7 +9,7 @@ env:
   num_envs: 1
   yaw_range_deg: 15.0
   render: false
-  rewards: rlops_graded_let_go_toward_centre
+  rewards: rlops_graded_let_go_toward
   undo_penalty: 0.0
   scene_objects: 0
 scheduler:
@@ -39,8 +39,8 @@ demos:
   count_in_budget: true
 algo: sacx
 task_mix: null
-seed: 0
-run_name: stack_rl-planner-sacx-s0
+seed: 3
+run_name: stack_rl-planner-sacx-s3
 resume: auto
 learner:
   hidden: 128
@@ -56,7 +56,6 @@ learner:
     stack: 0.0
   grad_clip: 10.0
   utd: 1.0
-  policy_delay: 1
   n_step: 1
   motion_inputs: null
   device: auto
