@@ -3,9 +3,9 @@
 # 60 k frames) with stack also paid for centring its cube over its base (e14, env.rewards
 # rlops_graded_let_go_toward_centre, envs/rewards.py). No scripted operator, no demonstration, no state from a
 # solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU. Why the centring term:
-# v4's seed 3 chained 0.84, its stack head letting go past on_top's 20 mm; with the term seeds 3 and 0 chain
-# 0.98 and 0.96 (v4: 0.84, 0.90), stack alone 1.00 on both, and read 0.9 in training at 40 k (v4: 30 k, never)
-# (bench/RESULTS.md, "The centring term on every seed").
+# v4's seed 3 chained 0.84, its stack head letting go past on_top's 20 mm; with the term seeds 0-3 chain 0.96,
+# 1.00, 0.94, 0.98 (v4: 0.90, 1.00, 0.94, 0.84), stack alone 1.00 on each, and read 0.9 in training at 40, 50, 40,
+# 40 k (v4: never, 40, 50, 30 k) (bench/RESULTS.md, "The centring term on every seed").
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
   - stack_rl_v4
