@@ -91,24 +91,56 @@ class BatchedRenorm(nn.Module):
         w, b = (self.weight.detach(), self.bias.detach()) if detach_weights else (self.weight, self.bias)
         running_std = (self.running_var + self.eps).sqrt()
         if batch_stats:
-            n = x.shape[-2]
-            average = x.new_full((1, n), 1.0 / n)          # the batch's moments as matmuls: 1.7x var_mean on CPU
-            mean = average @ x
-            var = (average @ (x * x) - mean * mean).clamp_min(0)
-            std = (var + self.eps).sqrt()
             renorm = float(self.steps >= self.warmup_steps)
-            r = 1 + renorm * ((std.detach() / running_std).clamp(1 / self.max_r, self.max_r) - 1)
-            d = renorm * ((mean.detach() - self.running_mean) / running_std).clamp(-self.max_d, self.max_d)
+            y, mean, var = _BatchRenorm.apply(x, w, b, self.running_mean, running_std, renorm, self.max_r, self.max_d,
+                                              self.eps)
             with torch.no_grad():
+                n = x.shape[-2]
                 self.running_mean.lerp_(mean, self.momentum)
                 self.running_var.lerp_(var * n / max(n - 1, 1), self.momentum)
                 self.steps += 1
-            scale = r / std * w
-            shift = (d - mean * r / std) * w + b
-        else:
-            scale = w / running_std
-            shift = b - self.running_mean * scale
-        return torch.addcmul(shift, x, scale)          # ((x - mean) / std * r + d) * w + b in one pass over x
+            return y
+        scale = w / running_std
+        return torch.addcmul(b - self.running_mean * scale, x, scale)
+
+
+class _BatchRenorm(torch.autograd.Function):
+    """``BatchedRenorm`` by the batch's statistics, its gradient written out (batch normalisation's, r and d
+    held constant as the method has them): autograd of the same forward backpropagates the moments' matmuls
+    as outer products and each elementwise step as a pass of its own; this backward is two reductions and
+    three passes (a CrossQ update 0.89x at one thread, 0.97x at two; bench/RESULTS.md, "Compute per frame").
+    Returns y and the batch's mean and (biased) variance, which move the running statistics."""
+
+    @staticmethod
+    def forward(ctx, x, weight, bias, running_mean, running_std, renorm: float, max_r: float, max_d: float,
+                eps: float):
+        average = x.new_full((1, x.shape[-2]), 1.0 / x.shape[-2])     # the moments as matmuls: 1.7x var_mean on CPU
+        mean = average @ x
+        var = (average @ (x * x) - mean * mean).clamp_min(0)
+        std = (var + eps).sqrt()
+        r = 1 + renorm * ((std / running_std).clamp(1 / max_r, max_r) - 1)
+        d = renorm * ((mean - running_mean) / running_std).clamp(-max_d, max_d)
+        scale = r / std * weight
+        y = torch.addcmul((d - mean * r / std) * weight + bias, x, scale)   # ((x - mean) / std * r + d) * w + b
+        ctx.save_for_backward(x, weight, mean, std, r, d, average)
+        ctx.mark_non_differentiable(mean, var)
+        return y, mean, var
+
+    @staticmethod
+    def backward(ctx, grad_y, _mean, _var):
+        x, weight, mean, std, r, d, average = ctx.saved_tensors
+        g_mean = average @ grad_y                                     # per feature: mean of g, mean of g * x_hat
+        gx_mean = ((average @ (grad_y * x)) - mean * g_mean) / std
+        a = weight * r / std
+        grad_x = torch.addcmul(torch.addcmul(-a * g_mean + a * mean * gx_mean / std, x, -a * gx_mean / std),
+                               grad_y, a)                             # a * (g - mean(g) - x_hat * mean(g x_hat))
+        n = x.shape[-2]
+        grad_w = grad_b = None
+        if ctx.needs_input_grad[1]:
+            grad_w = (n * (r * gx_mean + d * g_mean)).sum_to_size(weight.shape)
+        if ctx.needs_input_grad[2]:
+            grad_b = (n * g_mean).sum_to_size(weight.shape)
+        return grad_x, grad_w, grad_b, None, None, None, None, None, None
 
 
 class HeadInputs(nn.Module):

@@ -330,6 +330,26 @@ def test_batch_renorm_normalises_by_the_batch_only_in_the_critics_update_and_tra
     assert (shifted.mean(-2) > 1).all()
 
 
+@pytest.mark.parametrize("renorm", [False, True])
+def test_batch_renorm_written_out_gradient_matches_autograd_of_its_formula(renorm):
+    from rlops.modules import BatchedRenorm
+    torch.manual_seed(0)
+    norm = BatchedRenorm((2, 3), 5, warmup_steps=0 if renorm else 10).double()
+    with torch.no_grad():
+        norm.weight.uniform_(0.5, 1.5), norm.bias.normal_(), norm.running_mean.normal_(), norm.running_var.uniform_(0.2, 2)
+    x = (torch.randn(2, 3, 16, 5, dtype=torch.float64) * 3 + 1).requires_grad_()
+    mean, var = x.mean(-2, keepdim=True), x.var(-2, unbiased=False, keepdim=True)     # before the update moves them
+    std, running_std = (var + norm.eps).sqrt(), (norm.running_var + norm.eps).sqrt()
+    r = (std.detach() / running_std).clamp(1 / norm.max_r, norm.max_r) if renorm else 1.0   # r and d: constants
+    d = ((mean.detach() - norm.running_mean) / running_std).clamp(-norm.max_d, norm.max_d) if renorm else 0.0
+    expected = ((x - mean) / std * r + d) * norm.weight + norm.bias
+    y, g = norm(x, batch_stats=True), torch.randn_like(x)
+    assert torch.allclose(y, expected)
+    params = (x, norm.weight, norm.bias)
+    for ours, theirs in zip(torch.autograd.grad(y, params, g), torch.autograd.grad(expected, params, g)):
+        assert torch.allclose(ours, theirs)
+
+
 def test_crossq_scores_current_and_next_actions_in_one_normalised_pass_without_a_target_critic(fixed_noise):
     from rlops.crossq import MultiOperatorCrossQLoss
     torch.manual_seed(0)
