@@ -34,6 +34,9 @@ learner:
   utd: 1.0              # gradient updates per env frame
   policy_delay: 1       # the actor and temperatures step on every d-th update, the critic on each (CrossQ's: 3)
   n_step: 1             # n-step returns (1: the authors' one-step targets)
+  heads: null           # null: every operator's head trains; [open, close, ...]: only these (SAC-X), the others
+                        # kept at their initial weights, a list that must hold every operator the planner can
+                        # schedule on the way to the goal (rlops.planner.Planner.scheduled_operators)
   motion_inputs: null   # operator heads read the TCP's and cube's velocities, the controller's lead and the
                         # last gripper command (true) or not (false); null: true for sacx, false for bc/dagger,
                         # which copy the previous action they reveal (envs/features.py). Flat SAC reads all

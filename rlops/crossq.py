@@ -30,7 +30,7 @@ class MultiOperatorCrossQLoss(MultiOperatorSACLoss):
 
     def forward(self, td: TensorDictBase, actor: bool = True) -> TensorDictBase:
         obs, next_obs, action, reward, discount, not_done = self._transitions(td)
-        K, B = self.actor.num_operators, obs.shape[0]
+        K, B = self.critic.num_operators, obs.shape[0]
         alpha = self.log_alpha.detach().exp()                                          # [K]
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()

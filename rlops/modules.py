@@ -42,8 +42,11 @@ class BatchedLinear(nn.Module):
         self.weight = nn.Parameter(torch.empty(*groups, n_in, n_out).uniform_(-bound, bound))
         self.bias = nn.Parameter(torch.empty(*groups, 1, n_out).uniform_(-bound, bound))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return batched_addmm(self.bias, x, self.weight)
+    def forward(self, x: torch.Tensor, groups: torch.Tensor | None = None) -> torch.Tensor:
+        """``groups``: indices into the last group dimension, only those layers applied."""
+        if groups is None:
+            return batched_addmm(self.bias, x, self.weight)
+        return batched_addmm(self.bias.index_select(-3, groups), x, self.weight.index_select(-3, groups))
 
 
 def batched_addmm(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
@@ -159,8 +162,11 @@ class HeadInputs(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return obs.unsqueeze(0) * self.masks.unsqueeze(1)
 
-    def gather(self, z: torch.Tensor, dim: int = 0) -> torch.Tensor:
-        return z if len(self.masks) == 1 else z.index_select(dim, self.group_of)
+    def gather(self, z: torch.Tensor, dim: int = 0, heads: torch.Tensor | None = None) -> torch.Tensor:
+        """``heads``: those heads' groups only (default: every head's)."""
+        if len(self.masks) == 1:
+            return z
+        return z.index_select(dim, self.group_of if heads is None else self.group_of[heads])
 
 
 class MultiHeadActor(nn.Module):
@@ -182,10 +188,10 @@ class MultiHeadActor(nn.Module):
         self.act = activation(act)
         self.extract = NormalParamExtractor()
 
-    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """obs ``[B, D]`` -> loc, scale ``[B, K, A]``."""
-        z = self.inputs.gather(self.trunk(self.inputs(obs)))   # [K or 1, B, h]
-        out = self.head2(self.act(self.head1(z)))              # [K, B, 2A]
+    def forward(self, obs: torch.Tensor, heads: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """obs ``[B, D]`` -> loc, scale ``[B, K, A]``; ``heads`` (indices): only those heads, ``[B, len(heads), A]``."""
+        z = self.inputs.gather(self.trunk(self.inputs(obs)), heads=heads)   # [K or 1, B, h]
+        out = self.head2(self.act(self.head1(z, heads)), heads)             # [K, B, 2A]
         return self.extract(out.transpose(0, 1))
 
 
@@ -204,7 +210,7 @@ class MultiHeadCritic(nn.Module):
         if layer_norm and batch_renorm:
             raise ValueError("a critic normalises by layer or by batch, not both: set layer_norm or batch_renorm")
         Q, K = num_qvalue_nets, num_operators
-        self.hidden = hidden
+        self.hidden, self.num_operators = hidden, num_operators
         self.inputs = HeadInputs(obs_dim, num_operators, head_inputs)
         self.trunk1 = BatchedLinear((Q,), obs_dim, hidden)
         self.trunk2 = BatchedLinear((Q,), hidden, hidden)

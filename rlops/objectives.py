@@ -9,6 +9,8 @@ Per operator k it is TorchRL's ``SACLoss`` (v2, clipped double Q, ``loss_functio
 detached), ``loss_alpha_k = mean_b (-log alpha_k (log pi_k + target_entropy_k))``; the losses are
 summed over operators; ``target_entropy`` is one value for every head (default ``-A``) or one per
 head. A test checks it equals K separate ``SACLoss`` instances on one batch.
+``heads`` (indices) trains only those of the actor's heads, the critic having one head for each:
+the heads of operators a task's plans never schedule cost the update without learning anything.
 
 Two things differ from one ``SACLoss`` per operator, both because an operator is not the task:
 - ``s'`` is read from the ``bootstrap`` key (``rlops.transforms.OperatorObservation`` writes the next
@@ -56,11 +58,16 @@ class MultiOperatorSACLoss(LossModule):
 
     def __init__(self, actor: MultiHeadActor, critic: MultiHeadCritic, *, gamma: float = 0.99,
                  alpha_init: float = 0.2, target_entropy: float | Sequence[float] | None = None,
-                 bootstrap_through_task_end: bool = True):
+                 bootstrap_through_task_end: bool = True, heads: Sequence[int] | None = None):
         super().__init__()
         self.actor, self.critic = actor, critic
         self.target_critic = copy.deepcopy(critic).requires_grad_(False)
-        K, A = actor.num_operators, actor.action_dim
+        K, A = (actor.num_operators if heads is None else len(heads)), actor.action_dim
+        if critic.num_operators != K:
+            raise ValueError(f"the critic has {critic.num_operators} heads for the {K} actor heads this loss trains")
+        # heads: the actor's heads this loss trains (indices; None: all), each on its own reward column
+        self.register_buffer("heads", None if heads is None else torch.as_tensor(heads, dtype=torch.long),
+                             persistent=False)
         self.log_alpha = torch.nn.Parameter(torch.full((K,), float(alpha_init)).log())
         target = torch.as_tensor(-float(A) if target_entropy is None else target_entropy, dtype=torch.float32)
         if target.shape not in ((), (K,)):
@@ -80,7 +87,7 @@ class MultiOperatorSACLoss(LossModule):
                 *(("next", key) for key in (k.bootstrap, k.observation, k.reward, k.terminated))]
 
     def _policy(self, obs: torch.Tensor) -> TanhNormal:
-        loc, scale = self.actor(obs)
+        loc, scale = self.actor(obs, self.heads)
         return TanhNormal(loc, scale, low=-1.0, high=1.0)
 
     def _transitions(self, td: TensorDictBase):
@@ -92,13 +99,15 @@ class MultiOperatorSACLoss(LossModule):
         not_done = torch.ones_like(terminated) if self.bootstrap_through_task_end else 1.0 - terminated
         steps = td.get(keys.steps_to_next_obs, None)                                   # n-step returns
         discount = self.gamma if steps is None else self.gamma ** steps.float()
-        return td[keys.observation], next_obs, td[keys.action], td["next", keys.reward], discount, not_done
+        reward = td["next", keys.reward]
+        reward = reward if self.heads is None else reward.index_select(-1, self.heads)
+        return td[keys.observation], next_obs, td[keys.action], reward, discount, not_done
 
     def forward(self, td: TensorDictBase, actor: bool = True) -> TensorDictBase:
         """The critic's term, and the actor's and temperatures' unless ``actor=False`` (a policy-delayed
         update, ``learner.policy_delay``: those terms are neither computed nor returned)."""
         obs, next_obs, action, reward, discount, not_done = self._transitions(td)
-        K = self.actor.num_operators
+        K = self.critic.num_operators
         alpha = self.log_alpha.detach().exp()                                          # [K]
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs).rsample_and_log_prob()

@@ -85,6 +85,24 @@ class Planner:
         out = torch.from_numpy(out).to(states.device)
         return out[:, 0], out[:, 1]
 
+    def scheduled_operators(self) -> list[int]:
+        """The operators some plan begins with from some state reachable from :init (every applicable
+        variant applied, breadth first): what the planner scheduler can choose in the task's symbolic
+        model, in the domain's order. The others' heads have nothing to learn for this task."""
+        start = self.keys(self.task.init[None])[0]
+        seen, queue, chosen = {start}, deque([start]), set()
+        while queue:
+            s = queue.popleft()
+            v, length = self.lookup(s)
+            if length > 0:
+                chosen.add(int(self.task.variant_op[v]))
+            for (pos, neg), (add, delete) in zip(self._pre, self._eff):
+                nxt = (s & ~delete) | add
+                if s & pos == pos and not s & neg and nxt not in seen:
+                    seen.add(nxt)
+                    queue.append(nxt)
+        return sorted(chosen)
+
     def plan(self, state: torch.Tensor) -> list[int] | None:
         """Whole plan (ground variant indices) from one state, or None when the goal is unreachable."""
         key, steps = self.keys(state[None])[0], []

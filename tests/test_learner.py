@@ -7,6 +7,7 @@ from tensordict import TensorDict
 from envs.factory import CONF_DIR, load_task
 from envs.features import OPERATOR_OBS_DIM
 from trainers.algorithms import algorithm
+from rlops.planner import Planner
 from trainers.learner import Learner, NonFiniteError, resolve_device
 from trainers.train import heads_of
 
@@ -110,7 +111,7 @@ def test_scene_objects_widen_the_env_input_and_every_head_reads_them():
     td = env.rand_step(env.reset())
     env.close()
     assert env.observation_spec["operator_obs"].shape[-1] == td["next", "operator_obs"].shape[-1] == width
-    heads, masks = heads_of(cfg, task)
+    heads, masks, _ = heads_of(cfg, task)
     assert masks.shape == (len(heads), width) and masks[:, OPERATOR_OBS_DIM:].all()
     learner = Learner(cfg.learner, algorithm(cfg.algo), width, 4, heads, masks)
     obs = torch.randn(B, width)
@@ -162,3 +163,21 @@ def test_with_a_policy_delay_the_actor_and_temperatures_step_on_every_dth_update
     assert make("learner.policy_delay=3")[0].state_dict()["updates"] == 0 and learner.state_dict()["updates"] == 4
     with pytest.raises(ValueError, match="policy_delay=0"):
         make("learner.policy_delay=0")
+
+
+def test_learner_heads_trains_those_heads_only_and_refuses_a_list_without_a_planned_operator():
+    assert [load_task(config().task).operators[k] for k in Planner(load_task(config().task)).scheduled_operators()] \
+        == ["open", "close", "reach", "lift", "move", "stack"]              # STACK's plans never insert
+    learner, K = make("learner.heads=[open,close,reach,lift,move,stack]", "learner.crossq=true")
+    assert learner.trained_heads == ("open", "close", "reach", "lift", "move", "stack")
+    assert learner.loss.critic.num_operators == 6 and learner.actor.num_operators == K == 7
+    insert_head = learner.actor.head1.weight[6].clone()
+    out = learner.update(batch(K))
+    assert out["per_operator", "loss_qvalue"].shape == (6,)
+    assert torch.equal(learner.actor.head1.weight[6], insert_head)      # untrained, and still there to act
+    with pytest.raises(ValueError, match=r"leaves out \['reach'\], which the planner schedules"):
+        make("learner.heads=[open,close,lift,move,stack]")
+    with pytest.raises(ValueError, match=r"names \['grasp'\], not operators"):
+        make("learner.heads=[open,close,reach,lift,move,stack,grasp]")
+    with pytest.raises(ValueError, match="set learner.heads=null"):
+        make("learner.heads=[open,close,reach,lift,move,stack]", "algo=bc")

@@ -316,6 +316,34 @@ def test_behaviour_cloning_moves_each_head_to_its_own_labels():
     assert error() < 0.5 * before, (before, error())
 
 
+def test_an_actor_asked_for_some_heads_runs_those_on_their_own_inputs():
+    torch.manual_seed(0)
+    inputs = torch.ones(K, D, dtype=torch.bool)
+    inputs[0, :3] = inputs[2, 5:] = False                  # three input groups
+    actor, obs = MultiHeadActor(D, A, K, hidden=H, head_inputs=inputs), torch.randn(B, D)
+    for got, want in zip(actor(obs, torch.tensor([2, 0])), actor(obs)):
+        assert torch.allclose(got, want[:, [2, 0]])
+
+
+def test_a_loss_over_some_heads_equals_the_full_loss_on_those_heads_and_leaves_the_others_untouched(fixed_noise):
+    torch.manual_seed(0)
+    heads = [0, 2]                                       # not a prefix: the reward columns are picked, not cut
+    actor, full = MultiHeadActor(D, A, K, hidden=H), MultiHeadCritic(D, A, K, hidden=H)
+    part = MultiHeadCritic(D, A, len(heads), hidden=H)
+    with torch.no_grad():                                # the part's critic heads are the full one's heads 0 and 2
+        for name, p in part.named_parameters():
+            source = dict(full.named_parameters())[name]
+            p.copy_(source[:, heads] if name.startswith("head") else source)
+    with pytest.raises(ValueError, match="critic has 3 heads"):
+        MultiOperatorSACLoss(actor, full, gamma=GAMMA, heads=heads)
+    ours = MultiOperatorSACLoss(actor, part, gamma=GAMMA, heads=heads)
+    out, everything = ours(batch()), MultiOperatorSACLoss(actor, full, gamma=GAMMA)(batch())
+    for key in ("loss_qvalue", "loss_actor", "loss_alpha", "q", "entropy"):
+        assert torch.allclose(out["per_operator", key], everything["per_operator", key][heads], rtol=1e-5), key
+    (out["loss_qvalue"] + out["loss_actor"]).backward()
+    assert actor.head1.weight.grad[1].abs().sum() == 0 and actor.head1.weight.grad[heads].abs().sum() > 0
+
+
 def test_batch_renorm_normalises_by_the_batch_only_in_the_critics_update_and_tracks_running_statistics():
     from rlops.modules import BatchedRenorm
     torch.manual_seed(0)

@@ -69,20 +69,26 @@ class Learner:
     operator reads is the world's business (``envs.features.head_inputs``), not the learner's."""
 
     def __init__(self, L, algo, obs_dim: int, act_dim: int, heads: tuple[str, ...],
-                 head_inputs: torch.Tensor | None = None):
+                 head_inputs: torch.Tensor | None = None, trained: tuple[int, ...] | None = None):
         self.cfg = L
         self.device = resolve_device(L.device)
         self.actor = MultiHeadActor(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs)
+        # trained: the heads the loss trains (None: all), the others kept at their initial weights
+        self.trained_heads = heads if trained is None else tuple(heads[k] for k in trained)
         if algo.loss == "bc":
+            if trained is not None:
+                raise ValueError("behaviour cloning trains every head it has demonstrations for: set learner.heads=null")
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
-            critic = MultiHeadCritic(obs_dim, act_dim, len(heads), L.hidden, L.activation, head_inputs=head_inputs,
-                                     layer_norm=L.critic_layer_norm, batch_renorm=L.crossq)
+            inputs = head_inputs if head_inputs is None or trained is None else head_inputs[list(trained)]
+            critic = MultiHeadCritic(obs_dim, act_dim, len(self.trained_heads), L.hidden, L.activation,
+                                     head_inputs=inputs, layer_norm=L.critic_layer_norm, batch_renorm=L.crossq)
             loss = MultiOperatorCrossQLoss if L.crossq else MultiOperatorSACLoss
             self.loss = loss(self.actor, critic, gamma=L.gamma, alpha_init=L.alpha_init,
-                             target_entropy=target_entropies(L.target_entropy, heads, act_dim, algo.per_operator),
-                             bootstrap_through_task_end=algo.per_operator)
+                             target_entropy=target_entropies(L.target_entropy, self.trained_heads, act_dim,
+                                                             algo.per_operator),
+                             bootstrap_through_task_end=algo.per_operator, heads=trained)
             if not algo.per_operator:
                 self.loss.set_keys(reward="task_reward")
             betas = self.loss.adam_betas

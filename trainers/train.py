@@ -47,6 +47,7 @@ from envs.scripted import ScriptedOperators
 from rlops.exploration import HeldActionNoise
 from rlops.modules import operator_policy
 from rlops.nstep import NStep
+from rlops.planner import Planner
 from rlops.stats import OperatorStats
 from rlops.symbolic import SymbolicTask
 from rlops.transforms import schedule_of
@@ -72,17 +73,39 @@ def check_config(cfg):
     check_mix(cfg, algo)
 
 
-def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None]:
-    """The heads the run's algorithm trains, and the observation columns each reads
+def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None, tuple[int, ...] | None]:
+    """The heads the run's algorithm has, the observation columns each reads
     (``envs.features.head_inputs``, over all the tasks it trains on; the motion columns unless
-    ``learner.motion_inputs`` or the algorithm's default hides them)."""
+    ``learner.motion_inputs`` or the algorithm's default hides them), and those it trains
+    (``learner.heads``; None: all)."""
     algo = algorithm(cfg.algo)
     heads = algo.head_names(tasks[0].operators)
     if not algo.per_operator:
-        return heads, None
+        return heads, None, trained_heads(cfg, heads, tasks)
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
     masks = torch.stack([head_inputs(task, motion=motion, scene_objects=cfg.env.scene_objects) for task in tasks])
-    return heads, masks.any(0)
+    return heads, masks.any(0), trained_heads(cfg, heads, tasks)
+
+
+def trained_heads(cfg, heads: tuple[str, ...], tasks) -> tuple[int, ...] | None:
+    """``learner.heads`` as head indices, refused where it leaves out an operator the planner can
+    schedule on some task of the run (``rlops.planner.Planner.scheduled_operators``)."""
+    names = cfg.learner.heads
+    if names is None:
+        return None
+    algo = algorithm(cfg.algo)
+    if not algo.per_operator or algo.loss != "sac":
+        raise ValueError(f"learner.heads trains a subset of SAC-X's operator heads; algo={cfg.algo} has "
+                         f"{'one head' if not algo.per_operator else 'cloned heads'}: set learner.heads=null")
+    unknown = sorted(set(names) - set(heads))
+    if unknown:
+        raise ValueError(f"learner.heads names {unknown}, not operators of the domain; choose among {', '.join(heads)}")
+    for task in tasks:
+        missing = [heads[k] for k in Planner(task).scheduled_operators() if heads[k] not in names]
+        if missing:
+            raise ValueError(f"learner.heads leaves out {missing}, which the planner schedules on the way to "
+                             f"problem {task.problem.name}'s goal; add them (or learner.heads=null: every head)")
+    return tuple(k for k, h in enumerate(heads) if h in names)
 
 
 def exploring(cfg, task: SymbolicTask, policy: ProbabilisticActor):
@@ -203,7 +226,7 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
         torch.set_num_threads(cfg.learner.threads)
     torch.manual_seed(cfg.seed)
     run = build(cfg, run_dir, state, tags)
-    C, E, heads = cfg.collector, cfg.eval, run.algo.head_names(run.task.operators)
+    C, E, heads = cfg.collector, cfg.eval, run.learner.trained_heads
     stats = OperatorStats(run.task.operators)
     next_eval = (run.frames // E.every_frames + 1) * E.every_frames
     next_ckpt = (run.frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames

@@ -94,7 +94,10 @@ def main():
     phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
     phase_speed, phase_cos = defaultdict(float), defaultdict(float)
     phase_grip_sq, phase_scale, phase_open_gain = defaultdict(float), defaultdict(float), defaultdict(float)
-    K = len(task.operators)
+    if args.operator not in learner.trained_heads:
+        raise SystemExit(f"operator={args.operator} has no trained head in this run (learner.heads): "
+                         f"{', '.join(learner.trained_heads)}")
+    K, column = learner.loss.critic.num_operators, learner.trained_heads.index(args.operator)   # the critic's heads
     segments, current = [], None
     env.set_seed(seed)
     with torch.no_grad(), set_exploration_type(exploration):
@@ -107,7 +110,7 @@ def main():
                     opened = td["action"].clone()
                     opened[:, 3] = 1.0                     # the taken action and the same with the gripper open, in one pass
                     actions = torch.cat([td["action"], opened]).unsqueeze(1).expand(-1, K, -1)
-                    q_taken, q_open = learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, op]
+                    q_taken, q_open = learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, column]
                     grip_scale = float(learner.actor(td["operator_obs"])[1][0, op, 3])
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
                 to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]

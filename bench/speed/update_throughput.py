@@ -7,12 +7,13 @@
 heads, with torch's default Adam, with the learner's fused one, with the fused one and
 LayerNorm critics (``learner.critic_layer_norm``), CrossQ's (``learner.crossq``: batch-renormalised
 critics scoring s and s' in one pass, no target), and CrossQ's with the actor stepping on every third
-update (``learner.policy_delay=3``, per update; the five timed in turn); (b) K TorchRL
+update (``learner.policy_delay=3``, per update), and that with K - 1 heads trained (the six timed in turn); (b) K TorchRL
 SACLoss updates, one per operator (the naive design, same widths); (c) one TorchRL SACLoss update;
 and this machine's float32 matmul rate. Prints the table, the achieved GFLOP/s of (a) as a share
 of the matmul rate, and last: ratio_vs_naive=<(a)/(b)> (target <= 0.5)
 fused_adam_ratio=<fused (a) / (a)> layer_norm_ratio=<with LayerNorm / fused (a)>
-crossq_ratio=<CrossQ / fused (a)> policy_delay_ratio=<CrossQ, delay 3 / CrossQ>.
+crossq_ratio=<CrossQ / fused (a)> policy_delay_ratio=<CrossQ, delay 3 / CrossQ>
+heads_ratio=<the same with one head of K idle (``learner.heads``, STACK's insert) / with all K trained>.
 ``against=<checkout>`` also times that revision's fused (a) in a process of its own, in turn with
 this one's over three rounds (a noisy machine's runs of the script disagree by more than a change
 may gain), and prints ratio_vs_against=<this fused (a) / theirs>.
@@ -50,10 +51,13 @@ def data(B: int, K: int, reward_dims: int) -> TensorDict:
 
 
 def multi_operator_update(B, K, h, fused: bool = False, layer_norm: bool = False, crossq: bool = False,
-                          policy_delay: int = 1):
-    """One update's step; with ``policy_delay`` d, d updates of which the first alone has the actor's terms."""
-    critic = MultiHeadCritic(OBS, ACT, K, h, layer_norm=layer_norm, batch_renorm=crossq)
-    loss = (MultiOperatorCrossQLoss if crossq else MultiOperatorSACLoss)(MultiHeadActor(OBS, ACT, K, h), critic, gamma=0.89)
+                          policy_delay: int = 1, trained: int | None = None):
+    """One update's step; with ``policy_delay`` d, d updates of which the first alone has the actor's terms;
+    ``trained``: the first that many of the K heads trained (``learner.heads``), the others idle."""
+    heads = None if trained is None else list(range(trained))
+    critic = MultiHeadCritic(OBS, ACT, K if trained is None else trained, h, layer_norm=layer_norm, batch_renorm=crossq)
+    loss = (MultiOperatorCrossQLoss if crossq else MultiOperatorSACLoss)(MultiHeadActor(OBS, ACT, K, h), critic,
+                                                                          gamma=0.89, heads=heads)
     params = [p for p in loss.parameters() if p.requires_grad]
     opt = adam(params, 3e-4, loss.adam_betas) if fused else torch.optim.Adam(params, lr=3e-4)
     td = data(B, K, K)
@@ -146,12 +150,13 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     B, K, h = args.batch, args.operators, args.hidden
-    a, a_fused, a_norm, a_crossq, a_delayed = median_seconds_in_turn(
+    a, a_fused, a_norm, a_crossq, a_delayed, a_planned = median_seconds_in_turn(
         [multi_operator_update(B, K, h), multi_operator_update(B, K, h, fused=True),
          multi_operator_update(B, K, h, fused=True, layer_norm=True), multi_operator_update(B, K, h, fused=True, crossq=True),
-         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=DELAY)],
+         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=DELAY),
+         multi_operator_update(B, K, h, fused=True, crossq=True, policy_delay=DELAY, trained=K - 1)],
         args.repeats)
-    a_delayed /= DELAY                                                 # per update
+    a_delayed, a_planned = a_delayed / DELAY, a_planned / DELAY        # per update
     if args.against:
         step, rounds = multi_operator_update(B, K, h, fused=True), ([], [])
         for _ in range(3):
@@ -171,11 +176,13 @@ def main():
     print(f"{'(a) fused Adam, LayerNorm critics':<48} {a_norm * 1e3:>8.1f}")
     print(f"{'(a) fused Adam, CrossQ (learner.crossq)':<48} {a_crossq * 1e3:>8.1f}")
     print(f"{f'(a) CrossQ, policy delay {DELAY} (learner.policy_delay)':<48} {a_delayed * 1e3:>8.1f}")
+    print(f"{'(a) CrossQ, delay 3, K - 1 heads trained':<48} {a_planned * 1e3:>8.1f}")
     print(f"{'(b) K TorchRL SACLoss updates (naive)':<48} {b * 1e3:>8.1f}")
     print(f"{'(c) one TorchRL SACLoss update':<48} {c * 1e3:>8.1f}")
     print(f"matmul_gflops={rate / 1e9:.0f} achieved_gflops_a={achieved / 1e9:.0f} share={achieved / rate:.2f}")
     print(f"ratio_vs_naive={a / b:.2f} fused_adam_ratio={a_fused / a:.2f} layer_norm_ratio={a_norm / a_fused:.2f}"
           f" crossq_ratio={a_crossq / a_fused:.2f} policy_delay_ratio={a_delayed / a_crossq:.2f}"
+          f" heads_ratio={a_planned / a_delayed:.2f}"
           + (f" ratio_vs_against={ours / theirs:.2f}" if args.against else ""))
 
 
