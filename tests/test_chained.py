@@ -104,3 +104,11 @@ def test_an_operator_alone_keeps_its_binding_until_its_success_test(make_operato
 
     assert single_operator_trial(env, policy, lift) is True
     assert len(seen) > 6 and len(set(seen)) == 1
+
+
+def test_evaluation_tries_alone_only_the_operators_asked_for(make_operator_env):
+    from trainers.evaluate import evaluate_policy
+    env, task = make_operator_env("stack", seed=21)
+    result = evaluate_policy(env, task, ScriptedOperators(task, env.base_env.num_cubes), 0, 1, 21,
+                             operators=("close", "lift"))
+    assert {k.split("/")[1] for k in result if k.startswith("trials/")} == {"close", "lift"}

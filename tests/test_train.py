@@ -167,9 +167,10 @@ def test_flat_sac_baseline_trains_on_the_task_reward(tmp_path):
     assert "alpha/task" in {m for _, m, _ in metrics(run_dir)}
 
 
-def test_a_crossq_run_learns_without_a_target_critic_its_critic_batch_renormalised(tmp_path):
+def test_a_crossq_run_of_the_plans_heads_learns_without_a_target_critic_its_critic_batch_renormalised(tmp_path):
     run_dir = tmp_path / "crossq"
-    out = subprocess.run(train_cmd(run_dir, "learner.crossq=true", "collector.frames=300", "eval.every_frames=300"),
+    out = subprocess.run(train_cmd(run_dir, "learner.crossq=true", "learner.heads=[open,close,reach,lift,move,stack]",
+                                   "collector.frames=300", "eval.every_frames=300"),
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     state = torch.load(run_dir / ckpt.CHECKPOINT, weights_only=False)
@@ -177,6 +178,9 @@ def test_a_crossq_run_learns_without_a_target_critic_its_critic_batch_renormalis
     assert not any(k.startswith("target_critic.") for k in loss)
     assert loss["critic.norms.0.steps"] > 0 and loss["critic.norms.2.running_var"].ne(1).any()   # updated in training
     assert state["optim"]["critic"]["param_groups"][0]["betas"] == (0.5, 0.999)
+    assert loss["critic.head2.weight"].shape[1] == 6 and state["models"]["actor"]["head2.weight"].shape[0] == 7
+    logged = {m for _, m, _ in metrics(run_dir)}
+    assert "alpha/stack" in logged and not any(m.endswith("/insert") for m in logged)   # insert neither trains nor is tried
 
 
 def test_behaviour_cloning_learns_the_scripted_operators(tmp_path):

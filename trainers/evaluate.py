@@ -29,11 +29,12 @@ from trainers.trained import Trained
 
 @torch.no_grad()
 def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed: int,
-                    frames: list | None = None) -> dict[str, float]:
+                    frames: list | None = None, operators=None) -> dict[str, float]:
     """Chained success over ``episodes`` and each operator's success over its trials (``trials/<op>``
     of ``operator_trials`` began: the others never reached the operator's preconditions); also
     how many times per chained episode the planner started each operator (``chained_runs/<op>``):
-    a chain retries an operator whose run failed, a trial (Algorithm 2) runs it once."""
+    a chain retries an operator whose run failed, a trial (Algorithm 2) runs it once. ``operators``:
+    the names tried alone (default: all; a run's untrained heads, ``learner.heads``, are not)."""
     env.set_seed(seed)
     wins, stats = 0, OperatorStats(task.operators)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
@@ -52,6 +53,8 @@ def evaluate_policy(env, task, policy, episodes: int, operator_trials: int, seed
         out = {"chained_success": wins / max(episodes, 1)}
         out.update({f"chained_runs/{name}": s["runs"] / episodes for name, s in stats.summary().items() if s["runs"]})
         for k, name in enumerate(task.operators):
+            if operators is not None and name not in operators:
+                continue
             trials = [single_operator_trial(env, policy, k) for _ in range(operator_trials)]
             trials = [t for t in trials if t is not None]
             if trials:           # a trial whose operator never became applicable does not count
@@ -67,7 +70,8 @@ def main(cfg: DictConfig) -> float:
     env, task = trained.env(cfg.task if cfg.get("task") else None, seed=cfg.seed, render=bool(cfg.video))
     frames = [] if cfg.video else None
     trials = cfg.operator_trials if trained.algorithm.per_operator else 0     # flat SAC: no operators alone
-    result = evaluate_policy(env, task, trained.policy(), cfg.episodes, trials, cfg.seed, frames)
+    result = evaluate_policy(env, task, trained.policy(), cfg.episodes, trials, cfg.seed, frames,
+                             trained.trained_heads)
     for k, v in result.items():
         if k != "chained_success":        # the last line
             print(f"{k}={v:.3f}")

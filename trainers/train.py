@@ -168,7 +168,8 @@ class Run:
         for name, (env, model) in self.eval_envs.items():
             main = name == self.cfg.task.name
             trials = E.operator_trials if main and self.algo.per_operator else 0    # flat SAC: no operator heads
-            result = evaluate_policy(env, model, self.policy, E.episodes, trials, E.seed)
+            result = evaluate_policy(env, model, self.policy, E.episodes, trials, E.seed,
+                                     operators=self.learner.trained_heads)
             row.update({f"eval/{k}" if main else f"eval/{name}/{k}": v for k, v in result.items()})
         return row
 

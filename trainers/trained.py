@@ -44,6 +44,12 @@ class Trained:
     def algorithm(self) -> Algorithm:
         return algorithm(self.config.algo)
 
+    @property
+    def trained_heads(self) -> tuple[str, ...] | None:
+        """The operators whose heads trained (``learner.heads``); None: every one."""
+        heads = self.config.learner.get("heads")
+        return None if heads is None else tuple(heads)
+
     @cached_property
     def actor(self) -> MultiHeadActor:
         actor = MultiHeadActor(**self.state["actor_args"])

@@ -35,7 +35,8 @@ def main():
         w = csv.writer(f)
         w.writerow(["frames", "metric", "value"])
         for snapshot in snapshots:
-            result = evaluate_policy(env, task, snapshot.policy(), episodes, trials, cfg.eval.seed)
+            result = evaluate_policy(env, task, snapshot.policy(), episodes, trials, cfg.eval.seed,
+                                     operators=snapshot.trained_heads)
             w.writerows([snapshot.frames, f"eval/{k}", v] for k, v in result.items())
             f.flush()
             print(f"frames={snapshot.frames} " + " ".join(f"{k}={v:.2f}" for k, v in result.items()))

@@ -49,7 +49,8 @@ def main():
     cfg, state = trained.config, trained.state
     env, task_model = trained.env(seed=args.eval_seed)
     with Stopwatch() as evaluation:
-        result = evaluate_policy(env, task_model, trained.policy(), args.episodes, args.trials, args.eval_seed)
+        result = evaluate_policy(env, task_model, trained.policy(), args.episodes, args.trials, args.eval_seed,
+                                 operators=trained.trained_heads)
     env.close()
     lines = [f"run_dir={run_dir} eval_s={evaluation.s:.0f} eval_seed={args.eval_seed} "
              f"episodes={args.episodes} trials={args.trials}",
