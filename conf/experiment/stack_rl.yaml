@@ -1,15 +1,15 @@
 # @package _global_
-# STACK from operator rewards alone (issue 37): the fourth recipe (stack_rl_v4: stack_rl_v3 learned by CrossQ in
-# 60 k frames) with stack also paid for centring its cube over its base (e14, env.rewards
-# rlops_graded_let_go_toward_centre, envs/rewards.py). No scripted operator, no demonstration, no state from a
-# solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU. Why the centring term:
-# v4's seed 3 chained 0.84, its stack head letting go past on_top's 20 mm; with the term seeds 0-3 chain 0.96,
-# 1.00, 0.94, 0.98 (v4: 0.90, 1.00, 0.94, 0.84), stack alone 1.00 on each, and read 0.9 in training at 40, 50, 40,
-# 40 k (v4: never, 40, 50, 30 k) (bench/RESULTS.md, "The centring term on every seed").
+# STACK from operator rewards alone (issue 37): the fifth recipe (stack_rl_v5: CrossQ, 60 k frames, stack paid for
+# centring its cube on its base) at about 1.6x the update's speed for the same frames: the actor and temperatures
+# step on every third update (CrossQ's policy delay), and only the heads of the operators STACK's plans schedule
+# train (insert's never runs in STACK; its head stays at its initial weights). No scripted operator, no
+# demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU
+# (bench/RESULTS.md, "The plan's heads and the policy delay").
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
-  - stack_rl_v4
+  - stack_rl_v5
   - _self_
 run_name: stack_rl-${scheduler.name}-${algo}-s${seed}   # runs/<run_name>[_<other overrides>]
-env:
-  rewards: rlops_graded_let_go_toward_centre   # stack_rl_v4's table plus e14, centring on the base
+learner:
+  policy_delay: 3                                  # CrossQ's: the critic steps on every update, the actor on every third
+  heads: [open, close, reach, lift, move, stack]   # what STACK's plans schedule (checked against the planner)
