@@ -1,10 +1,12 @@
 # @package _global_
 # STACK from operator rewards alone (issue 37): the fifth recipe (stack_rl_v5: CrossQ, 60 k frames, stack paid for
-# centring its cube on its base) at about 1.6x the update's speed for the same frames: the actor and temperatures
-# step on every third update (CrossQ's policy delay), and only the heads of the operators STACK's plans schedule
-# train (insert's never runs in STACK; its head stays at its initial weights). No scripted operator, no
-# demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1); sized for a 2-core CPU
-# (bench/RESULTS.md, "The plan's heads and the policy delay").
+# centring its cube on its base) with the actor and temperatures stepping on every third update (CrossQ's policy
+# delay) and only the heads of the operators STACK's plans schedule trained (insert never runs in STACK; its head
+# stays at its initial weights and is not tried in evaluation): the update 0.63x, the loop 1.12x. The delay alone
+# brought v5's first in-training 0.9 from 40 / 50 k to 30 / 40 k on seeds 0 / 1; this recipe's seed 1, timed alone,
+# chains 1.00 and read 0.9 at 50 k, 28 minutes (bench/RESULTS.md, "The policy delay on the centring recipe, and
+# the plan's heads"). No scripted operator, no demonstration, no state from a solved episode (demos: none, algo:
+# sacx, from stack_rl_v1); sized for a 2-core CPU.
 #   python -m trainers.train experiment=stack_rl seed=0
 defaults:
   - stack_rl_v5

@@ -1,5 +1,5 @@
 # @package _global_
-# STACK from operator rewards alone, the fifth recipe (issue 37; experiment=stack_rl from 2026-12-23 13:30 to 16:40):
+# STACK from operator rewards alone, the fifth recipe (issue 37; experiment=stack_rl on 2026-12-23 from 13:30 to 15:30):
 # the fourth (stack_rl_v4: stack_rl_v3 learned by CrossQ in 60 k frames) with stack also paid for centring its cube
 # over its base (e14, env.rewards rlops_graded_let_go_toward_centre, envs/rewards.py). It trained
 # bench/runs/stack_rl_v5-* and bench/policies/stack_rl_v5.pt: seeds 0-3 chain 0.96, 1.00, 0.94, 0.98 (v4: 0.90, 1.00,
