@@ -111,7 +111,8 @@ class _BatchRenorm(torch.autograd.Function):
     """``BatchedRenorm`` by the batch's statistics, its gradient written out (batch normalisation's, r and d
     held constant as the method has them): autograd of the same forward backpropagates the moments' matmuls
     as outer products and each elementwise step as a pass of its own; this backward is two reductions and
-    three passes (a CrossQ update 0.89x at one thread, 0.97x at two; bench/RESULTS.md, "Compute per frame").
+    three passes (a CrossQ update 0.89x at one thread, 0.97x at two; bench/RESULTS.md, "The policy delay on
+    the centring recipe, and the plan's heads").
     Returns y and the batch's mean and (biased) variance, which move the running statistics."""
 
     @staticmethod

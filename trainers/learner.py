@@ -76,8 +76,6 @@ class Learner:
         # trained: the heads the loss trains (None: all), the others kept at their initial weights
         self.trained_heads = heads if trained is None else tuple(heads[k] for k in trained)
         if algo.loss == "bc":
-            if trained is not None:
-                raise ValueError("behaviour cloning trains every head it has demonstrations for: set learner.heads=null")
             self.loss = OperatorBCLoss(self.actor)
             self.optim = {"actor": adam(self.actor.parameters(), L.lr)}
         else:
