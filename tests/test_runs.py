@@ -176,7 +176,7 @@ def test_an_experiment_is_the_whole_recipe_and_overrides_go_on_top():
     assert compose_train("experiment=insert_demos").task.name == compose_train("experiment=insert_rl").task.name == "insert"
 
 
-@pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v5", "stack_rl_v4", "stack_rl_v3", "stack_rl_v2", "stack_rl_v1", "insert_rl", "cubes_rl"])
+@pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v5", "stack_rl_v4", "stack_rl_v3", "stack_rl_v2", "stack_rl_v1", "insert_rl", "insert_rl_v1", "cubes_rl"])
 def test_the_rewards_alone_recipes_have_no_teacher_in_their_config(experiment):
     cfg = compose_train(f"experiment={experiment}")
     assert cfg.algo == "sacx" and cfg.demos.frames == 0 and cfg.demos.ratio == 0 and cfg.demos.path is None
