@@ -141,7 +141,7 @@ def test_a_head_of_its_own_target_entropy_moves_its_temperature_the_other_way():
     assert learner.update(batch(K)) is not None
     rose = learner.loss.log_alpha.detach() > before
     assert rose[stack] and not rose[torch.arange(K) != stack].any()
-    with pytest.raises(ValueError, match=r"learner.target_entropy names \['stak'\], which are not heads"):
+    with pytest.raises(ValueError, match=r"learner.target_entropy names \['stak'\], which this run does not train"):
         make("learner.target_entropy={stak:-1.0}")
     flat, _ = make("algo=sac", "learner.target_entropy={stack:-1.0}")      # a recipe's baseline stays SAC
     assert flat.loss.target_entropy.tolist() == [-4.0]

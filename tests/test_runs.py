@@ -176,6 +176,21 @@ def test_an_experiment_is_the_whole_recipe_and_overrides_go_on_top():
     assert compose_train("experiment=insert_demos").task.name == compose_train("experiment=insert_rl").task.name == "insert"
 
 
+@pytest.mark.parametrize("experiment", sorted(p.stem for p in (Path(__file__).parents[1] / "conf/experiment").glob("*.yaml")))
+def test_every_recipe_builds_its_learner(experiment):
+    """A recipe's learner settings are checked against its tasks when a run starts (learner.heads against
+    the plans of every task it trains on, target entropies only for heads it trains): check every recipe now."""
+    from envs.factory import load_task
+    from trainers.algorithms import algorithm
+    from trainers.collectors import task_configs
+    from trainers.learner import Learner
+    from trainers.train import heads_of
+    cfg = compose_train(f"experiment={experiment}")
+    heads, masks, trained = heads_of(cfg, *(load_task(c.task) for c in task_configs(cfg).values()))
+    learner = Learner(cfg.learner, algorithm(cfg.algo), masks.shape[-1], 4, heads, masks, trained)
+    assert set(learner.trained_heads) == set(cfg.learner.heads or heads)
+
+
 @pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v5", "stack_rl_v4", "stack_rl_v3", "stack_rl_v2", "stack_rl_v1", "insert_rl", "insert_rl_v1", "cubes_rl"])
 def test_the_rewards_alone_recipes_have_no_teacher_in_their_config(experiment):
     cfg = compose_train(f"experiment={experiment}")

@@ -58,8 +58,8 @@ def target_entropies(setting, heads: tuple[str, ...], act_dim: int, per_operator
         setting = {k: v for k, v in setting.items() if k in heads}
     unknown = sorted(set(setting) - set(heads))
     if unknown:
-        raise ValueError(f"learner.target_entropy names {unknown}, which are not heads of this run; "
-                         f"its heads are {', '.join(heads)}")
+        raise ValueError(f"learner.target_entropy names {unknown}, which this run does not train; "
+                         f"it trains {', '.join(heads)} (learner.heads)")
     return [float(setting.get(h, -act_dim)) for h in heads]
 
 
