@@ -55,6 +55,19 @@ def test_readme_names_every_metric_a_run_logs(short_run):
     assert sorted(m for m in logged if f"`{m}`" not in readme) == []
 
 
+def test_a_batch_logs_where_its_time_went(short_run):
+    """Collecting and learning sum to the batch's wall time (the first two batches follow no evaluation or
+    checkpoint, whose seconds land in the next batch's frames/s); an evaluation logs its own."""
+    by = {}
+    for f, m, v in metrics(short_run):
+        by.setdefault(f, {})[m] = v
+    for f in (100, 200, 300, 400):
+        wall, parts = 100 / by[f]["frames_per_s"], by[f]["time/collect_s"] + by[f]["time/learn_s"]
+        assert min(by[f]["time/collect_s"], by[f]["time/learn_s"]) > 0 and parts <= wall * 1.01
+        assert f > 200 or parts >= 0.9 * wall
+    assert by[400]["time/eval_s"] > 0 and all("time/eval_s" not in by[f] for f in (100, 200, 300))
+
+
 def test_the_replay_keeps_only_what_the_loss_reads(short_run):
     from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
     replay = TensorDictReplayBuffer(storage=LazyMemmapStorage(10_000, scratch_dir=short_run / "buffer" / "storage"))

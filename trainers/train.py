@@ -232,8 +232,10 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
     next_eval = (run.frames // E.every_frames + 1) * E.every_frames
     next_ckpt = (run.frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     bar = tqdm(total=C.frames, initial=run.frames, desc=f"{cfg.task.name} {cfg.scheduler.name} {cfg.algo}", unit="frame")
-    latest, out, t0 = {}, None, time.time()
+    latest, out = {}, None
+    t0 = t_done = time.time()
     for batch in run.collector if run.frames < C.frames else []:
+        t_collected = time.time()
         batch = batch.reshape(-1, batch.shape[-1])    # [envs, time] (Ray adds a leading collector dim)
         for t in range(batch.shape[-1]):
             step = batch[..., t]
@@ -261,10 +263,12 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
         stats = OperatorStats(run.task.operators)
         row["train/physics_blowups"] = int(batch["next", "physics_blowup"].sum())      # episodes the env cut
         row["frames_per_s"] = (run.frames - bar.n) / max(time.time() - t0, 1e-9)
+        row["time/collect_s"], row["time/learn_s"] = t_collected - t_done, time.time() - t_collected
         t0 = time.time()
         if run.frames >= next_eval:
             latest = run.evaluate()
             row.update(latest)
+            row["time/eval_s"] = time.time() - t0
             next_eval += E.every_frames
         run.logger.log(run.frames, row)
         bar.update(run.frames - bar.n)
@@ -272,6 +276,7 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
         if run.frames >= next_ckpt:
             run.save()
             next_ckpt += cfg.checkpoint.every_frames
+        t_done = time.time()
     run.collector.shutdown()
     run.save()
     bar.close()
