@@ -2,7 +2,8 @@
 # INSERT from operator rewards alone (issue 40): today's STACK learner (experiment=stack_rl: CrossQ, policy delay 3,
 # only the heads the task's plans schedule) on insert_rl_v1's task settings and rewards (stack_rl_v1's table, the
 # insert head at its own target entropy 0, 270-step training episodes). insert_rl_v1 (SAC with a target critic,
-# 80 k) chained 0.90 / 0.92 / 0.82 on seeds 0-2, seed 2 short on its reach (bench/RESULTS.md). INSERT's training
+# 80 k) chained 0.90 / 0.92 / 0.82 on seeds 0-2, seed 2 short on its reach; this recipe chains 0.98 / 0.90 / 1.00,
+# insert alone 1.00 on each, 0.9 in training at 30 / 20 / 30 k (bench/RESULTS.md). INSERT's training
 # ran open after failed grasps but never move or stack, so those two heads stay at their initial weights. No
 # scripted operator, no demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1);
 # sized for a 2-core CPU.
