@@ -4,7 +4,8 @@
 # entropy 0 as in experiment=insert_rl, over STACK and INSERT and two training tasks that put a tower beside the arm,
 # STACK_RAISED (stack onto a base one cube up) and STACK_INSERT (a placement after a stack). Every head trains (the
 # mix's plans schedule all seven). Its first version (cubes_rl_v1: stack_rl_v4's learner, no delay, no centring)
-# chained INSERT 0.96 and STACK 0.86 at 120 k, still climbing (bench/RESULTS.md). No scripted operator, no
+# chained INSERT 0.96 and STACK 0.86 at 120 k, still climbing; this one STACK 0.98 and INSERT 0.98, seed 0
+# (bench/RESULTS.md). No scripted operator, no
 # demonstration, no state from a solved episode (demos: none, algo: sacx, from stack_rl_v1). Each task's training
 # episodes are stack_rl's half of its own length (trainers/collectors.py; INSERT 180 steps, as in cubes_demos).
 # TOWER3 and INSERT2 are never in the mix; they are evaluated zero-shot:
