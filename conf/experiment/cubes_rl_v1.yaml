@@ -17,6 +17,6 @@ run_name: cubes_rl_v1-${scheduler.name}-${algo}-s${seed}
 task_mix: {stack: 2, insert: 1, stack_raised: 1, stack_insert: 1}
 env: {undo_penalty: 5.0}
 learner:
-  target_entropy: {insert: 0.0}   # merged with stack_rl's {stack: 0.0}; the other heads keep SAC's -|A|
+  target_entropy: {insert: 0.0}   # merged with stack_rl_v4's {stack: 0.0}; the other heads keep SAC's -|A|
 collector: {frames: 120000}       # STACK needed 60 k under CrossQ where v3 needed 80 k; seed 0: 7243 s paired, INSERT 0.96, STACK 0.86
 eval: {every_frames: 30000}       # each point chains all four training tasks
