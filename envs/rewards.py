@@ -98,7 +98,9 @@ def _withdraw(table: dict) -> dict:
     cube, and the next operator's reach, which does not see that cube, sweeps it off its base: on
     TOWER3 the reach after a learned stack undid the placement 29 times in 8 episodes, none after the
     scripted stack, which rises after letting go (bench/RESULTS.md, "One set of operators"). Measured on
-    the task mix, the fingers rise but TOWER3 did not move: the reach clips an off-centre tower."""
+    the task mix, the fingers rise but TOWER3 did not move: the reach clips an off-centre tower. On the
+    teacher-free mix, whose stack already centres (``rlops_graded_let_go_toward_centre_withdraw``), zero-shot
+    TOWER3 rose from 0.20 to 0.85 and INSERT fell from 0.98 to 0.90 (seed 0, 120 k)."""
     swap = {"e3": "e3_until_placed", "e4": "e4_until_placed"}
     return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in ("stack", "insert")}}
 
