@@ -114,13 +114,13 @@ def _centre(table: dict) -> dict:
     return {**table, "stack": (*table["stack"], "e14")}
 
 
+STACK_RL = _centre(_toward(_graded_let_go(RLOPS)))   # stack_rl's table (and cubes_rl's)
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),
            "rlops_graded_let_go_toward_insert": _insert_let_go(_toward(_graded_let_go(RLOPS))),
            "rlops_withdraw": _withdraw(RLOPS), "rlops_withdraw_centre": _centre(_withdraw(RLOPS)),
-           "rlops_graded_let_go_toward_centre": _centre(_toward(_graded_let_go(RLOPS))),   # stack_rl's + e14
-           "rlops_graded_let_go_toward_centre_withdraw": _withdraw(_centre(_toward(_graded_let_go(RLOPS))))}
+           "rlops_graded_let_go_toward_centre": STACK_RL, "rlops_graded_let_go_toward_centre_withdraw": _withdraw(STACK_RL)}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
             "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "penalties",
             "knocked_extra", "undone")

@@ -316,9 +316,11 @@ def test_insert_let_go_pays_opening_only_where_letting_go_seats_the_cube(make_op
     assert torch.equal(r_plain[[task.operators.index(o) for o in other]], r_let_go[[task.operators.index(o) for o in other]])
 
 
-def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_env):
-    """rlops_withdraw: placed and released, stack scores the TCP 3 cm over the cube's centre above the
-    open fingers left around it (rlops the reverse: e3 and e4 pay nearness); unplaced, nothing changes."""
+@pytest.mark.parametrize("base", ["rlops", "rlops_graded_let_go_toward_centre"])
+def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_env, base):
+    """<base> with ``_withdraw`` (rlops_withdraw; stack_rl's table + _withdraw): placed and released, stack
+    scores the TCP 3 cm over the cube's centre above the open fingers left around it (<base> the reverse:
+    e3 and e4 pay nearness); unplaced, nothing changes."""
     from envs.rewards import SPARSE, WITHDRAWN, CubeRewards
     env, task = make_operator_env("stack")
     td = env.reset()
@@ -331,7 +333,8 @@ def test_withdraw_pays_stack_for_rising_clear_of_its_placed_cube(make_operator_e
     clear = around.clone()
     clear["state", "tcp_pos"][0, 2] += WITHDRAWN
     score = lambda fn, td: fn(td, td)[0][0, k].item()
-    plain, withdraw = CubeRewards(task, 2, "rlops"), CubeRewards(task, 2, "rlops_withdraw")
+    withdrawn = {"rlops": "rlops_withdraw", "rlops_graded_let_go_toward_centre": "rlops_graded_let_go_toward_centre_withdraw"}
+    plain, withdraw = CubeRewards(task, 2, base), CubeRewards(task, 2, withdrawn[base])
     assert score(plain, around) > score(plain, clear)
     assert score(withdraw, clear) - score(withdraw, around) == pytest.approx(SPARSE, abs=1e-4)
     held = around.clone()                                # the same pose still gripped: not placed yet
