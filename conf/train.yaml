@@ -40,6 +40,7 @@ learner:
   motion_inputs: null   # operator heads read the TCP's and cube's velocities, the controller's lead and the
                         # last gripper command (true) or not (false); null: true for sacx, false for bc/dagger,
                         # which copy the previous action they reveal (envs/features.py). Flat SAC reads all
+  scene_inputs: null    # with env.scene_objects: the heads that read the scene's columns ([reach]); null: every head
   device: auto          # auto | cpu | cuda[:i]: networks, loss, optimisers and batches (envs stay on CPU)
   threads: null         # torch CPU threads of this process (null: torch's default); 1 per job for parallel sweeps
   max_nonfinite: 100    # non-finite updates in a row that stop the run (each one is skipped and counted)

@@ -137,8 +137,10 @@ class CubeOperatorObservation:
         return rows.reshape(B, M * SCENE_OBJECT_DIM)
 
 
-def head_inputs(task, motion: bool = True, scene_objects: int = 0) -> torch.Tensor:
-    """bool ``[K, 34 + 8 M]``: the columns operator k's head reads; every head reads the scene (M rows).
+def head_inputs(task, motion: bool = True, scene_objects: int = 0, scene_readers=None) -> torch.Tensor:
+    """bool ``[K, 34 + 8 M]``: the columns operator k's head reads; the scene's M rows are read by the
+    operators named in ``scene_readers`` (None: every head). Reading the scene cost the placing heads
+    30 k frames on the task mix (bench/RESULTS.md), and the undoing it is for is the reach's.
     The goal is read only by operators whose PDDL action has a target parameter (open, stack, insert).
     The planner also binds a target to reach, lift and move (the scripted operators carry toward it),
     but their rewards ignore it, and as an input it cost the learned reach head precision (see
@@ -154,4 +156,10 @@ def head_inputs(task, motion: bool = True, scene_objects: int = 0) -> torch.Tens
     if task.arity > 2:
         targeted[task.variant_op[task.variant_args[:, 2] >= 0]] = True
     mask[~targeted, GOAL_COLUMNS] = False
+    if scene_readers is not None:
+        unknown = sorted(set(scene_readers) - set(task.operators))
+        if unknown:
+            raise ValueError(f"learner.scene_inputs names {unknown}, not operators of domain {str(task.domain.name)!r}: "
+                             f"choose among {', '.join(task.operators)}, or null for every head")
+        mask[[o not in scene_readers for o in task.operators], OPERATOR_OBS_DIM:] = False
     return mask

@@ -91,8 +91,8 @@ def _insert_let_go(table: dict) -> dict:
     return {**table, "insert": (*table["insert"], "e1_graded_let_go")}
 
 
-def _withdraw(table: dict) -> dict:
-    """Once its cube rests where it goes, released, stack and insert score the arm rising clear of it
+def _withdraw(table: dict, operators: tuple = ("stack", "insert")) -> dict:
+    """Once its cube rests where it goes, released, the placing ``operators`` score the arm rising clear of it
     (e13, up to ``WITHDRAWN`` above the cube's centre) instead of the TCP's nearness to it (e3, e4,
     which then stop counting). Under e3 and e4 the placed optimum keeps the open fingers around the
     cube, and the next operator's reach, which does not see that cube, sweeps it off its base: on
@@ -102,7 +102,7 @@ def _withdraw(table: dict) -> dict:
     teacher-free mix, whose stack already centres (``rlops_graded_let_go_toward_centre_withdraw``), zero-shot
     TOWER3 rose from 0.20 to 0.85 and INSERT fell from 0.98 to 0.90 (seed 0, 120 k)."""
     swap = {"e3": "e3_until_placed", "e4": "e4_until_placed"}
-    return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in ("stack", "insert")}}
+    return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in operators}}
 
 
 def _centre(table: dict) -> dict:
@@ -120,7 +120,9 @@ REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),
            "rlops_graded_let_go_toward_insert": _insert_let_go(_toward(_graded_let_go(RLOPS))),
            "rlops_withdraw": _withdraw(RLOPS), "rlops_withdraw_centre": _centre(_withdraw(RLOPS)),
-           "rlops_graded_let_go_toward_centre": STACK_RL, "rlops_graded_let_go_toward_centre_withdraw": _withdraw(STACK_RL)}
+           "rlops_graded_let_go_toward_centre": STACK_RL, "rlops_graded_let_go_toward_centre_withdraw": _withdraw(STACK_RL),
+           "rlops_graded_let_go_toward_centre_stack_withdraw": _withdraw(STACK_RL, ("stack",)),
+           "rlops_graded_let_go_toward_centre_withdraw_insert": _insert_let_go(_withdraw(STACK_RL))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
             "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "penalties",
             "knocked_extra", "undone")

@@ -405,3 +405,16 @@ def test_toward_scores_the_cubes_approach_to_its_goal_not_its_speed(make_operato
         diff = toward(before, nxt)[0][0, k] - plain(before, nxt)[0][0, k]
         assert torch.allclose(diff, torch.tensor([TOWARD * gain - 1.0, 0.0, 0.0]), atol=1e-4), diff
     assert toward(before, closer)[0][0, k[0]] - toward(before, farther)[0][0, k[0]] > 1.5
+
+
+def test_the_withdraw_variants_change_only_the_operators_they_name():
+    """``rlops_..._stack_withdraw`` swaps e3/e4 for e13 in stack alone (insert keeps stack_rl's terms);
+    ``rlops_..._withdraw_insert`` withdraws both and adds the graded let-go to insert."""
+    from envs.rewards import REWARDS, STACK_RL
+    base, both = STACK_RL, REWARDS["rlops_graded_let_go_toward_centre_withdraw"]
+    stack_only = REWARDS["rlops_graded_let_go_toward_centre_stack_withdraw"]
+    assert stack_only["stack"] == both["stack"] != base["stack"] and stack_only["insert"] == base["insert"]
+    insert_let_go = REWARDS["rlops_graded_let_go_toward_centre_withdraw_insert"]
+    assert insert_let_go["insert"] == (*both["insert"], "e1_graded_let_go") and insert_let_go["stack"] == both["stack"]
+    assert {o: t for o, t in stack_only.items() if o not in ("stack", "insert")} == \
+           {o: t for o, t in base.items() if o not in ("stack", "insert")}

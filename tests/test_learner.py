@@ -121,6 +121,26 @@ def test_scene_objects_widen_the_env_input_and_every_head_reads_them():
                               learner.actor(moved)[0][:, task.operators.index("reach")])
 
 
+def test_scene_inputs_name_the_heads_that_read_the_scene():
+    """``learner.scene_inputs=[reach]``: only reach's head moves with the scene rows, the placing
+    heads read what they read without the scene; an operator the task lacks is refused by name."""
+    from envs.features import SCENE_OBJECT_DIM
+    cfg = config("env.scene_objects=3", "learner.scene_inputs=[reach]")
+    width = OPERATOR_OBS_DIM + 3 * SCENE_OBJECT_DIM
+    task = load_task(cfg.task)
+    heads, masks, _ = heads_of(cfg, task)
+    reads = dict(zip(heads, masks[:, OPERATOR_OBS_DIM:].any(-1).tolist()))
+    assert reads == {name: name == "reach" for name in heads}
+    learner = Learner(cfg.learner, algorithm(cfg.algo), width, 4, heads, masks)
+    obs = torch.randn(B, width)
+    moved = obs.clone()
+    moved[:, OPERATOR_OBS_DIM:] += 1.0
+    changed = (learner.actor(obs)[0] - learner.actor(moved)[0]).abs().amax((0, 2)) > 0
+    assert dict(zip(heads, changed.tolist())) == reads
+    with pytest.raises(ValueError, match=r"learner.scene_inputs names \['reech'\], not operators of domain"):
+        heads_of(config("env.scene_objects=3", "learner.scene_inputs=[reech]"), task)
+
+
 def test_the_learner_does_not_import_the_cube_world():
     """The learner gets its heads' inputs from the caller; another TorchRL project's world can use it."""
     import subprocess

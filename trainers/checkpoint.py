@@ -38,8 +38,8 @@ def set_rng_state(state: dict):
 
 HOW_NOT_WHAT = ("learner.threads", "learner.device")    # may change on resume: the same run, run elsewhere
 HOW_LONG = ("collector.frames",)                        # may change on resume: the same run, continued further
-ADDED_SINCE = {"learner.critic_layer_norm": False, "learner.crossq": False, "learner.policy_delay": 1, "collector.envs": 1, "task_mix": None, "env.undo_penalty": 0.0, "env.scene_objects": 0,
-               "learner.target_entropy": None, "learner.heads": None,
+ADDED_SINCE = {"learner.critic_layer_norm": False, "learner.crossq": False, "learner.policy_delay": 1, "collector.envs": 1, "task_mix": None, "env.undo_penalty": 0.0,
+               "env.scene_objects": 0, "learner.scene_inputs": None, "learner.target_entropy": None, "learner.heads": None,
                "exploration": {"hold": {"operators": [], "dims": [3], "prob": 0.05, "steps": 5}}}   # options added later: what a checkpoint without one ran
 
 

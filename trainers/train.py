@@ -76,14 +76,15 @@ def check_config(cfg):
 def heads_of(cfg, *tasks) -> tuple[tuple[str, ...], torch.Tensor | None, tuple[int, ...] | None]:
     """The heads the run's algorithm has, the observation columns each reads
     (``envs.features.head_inputs``, over all the tasks it trains on; the motion columns unless
-    ``learner.motion_inputs`` or the algorithm's default hides them), and those it trains
+    ``learner.motion_inputs`` or the algorithm's default hides them; the scene's columns to the heads
+    of ``learner.scene_inputs``), and those it trains
     (``learner.heads``; None: all)."""
     algo = algorithm(cfg.algo)
     heads = algo.head_names(tasks[0].operators)
     if not algo.per_operator:
         return heads, None, trained_heads(cfg, heads, tasks)
     motion = algo.motion_inputs if cfg.learner.motion_inputs is None else bool(cfg.learner.motion_inputs)
-    masks = torch.stack([head_inputs(task, motion=motion, scene_objects=cfg.env.scene_objects) for task in tasks])
+    masks = torch.stack([head_inputs(task, motion, cfg.env.scene_objects, cfg.learner.scene_inputs) for task in tasks])
     return heads, masks.any(0), trained_heads(cfg, heads, tasks)
 
 
