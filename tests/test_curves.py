@@ -2,8 +2,9 @@
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
-from trainers.curves import frames_change, frames_to_table, operator_runs, plot_over_seeds, seed_runs
+from trainers.curves import frames_change, frames_to_table, operator_runs, plot_over_seeds, plot_success, seed_runs
 
 ROOT = Path(__file__).parents[1]
 
@@ -34,6 +35,21 @@ def test_frames_to_ninety_percent_per_scheduler_over_seeds(tmp_path):
     assert table.loc["weighted sacx", "reached"] == "0/1"
     assert table.loc["weighted sacx", "mean_frames"] == 10000.0     # never reached: counted at its budget
     assert table.loc["weighted sacx", "mean_wall_s"] == 10000 / 100
+
+
+def test_success_plots_against_minutes_of_training(tmp_path):
+    """``x=minutes``: a run at half the frames/s draws the same point twice as far right."""
+    import matplotlib
+    matplotlib.use("Agg")
+    record(tmp_path, "fast", {5000: 0.5, 10000: 0.95}, fps=100.0)
+    record(tmp_path, "slow", {5000: 0.5, 10000: 0.95}, fps=50.0)
+    runs = {"fast": tmp_path / "fast", "slow": tmp_path / "slow"}
+    reach = plot_success(runs, x="minutes").axes[0].lines
+    assert list(reach[0].get_xdata()) == [5000 / 100 / 60, 10000 / 100 / 60]
+    assert list(reach[1].get_xdata()) == [5000 / 50 / 60, 10000 / 50 / 60]
+    assert list(plot_success(runs).axes[0].lines[1].get_xdata()) == [5.0, 10.0]
+    with pytest.raises(ValueError, match="x='hours': choose frames or minutes"):
+        plot_success(runs, x="hours")
 
 
 def test_planner_against_a_scheduler_that_never_reached_it_is_a_bound(tmp_path):

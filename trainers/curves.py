@@ -13,9 +13,13 @@ def load_run(run_dir: Path) -> pd.DataFrame:
     return long.pivot_table(index="frames", columns="metric", values="value", aggfunc="last")
 
 
-def plot_success(runs: dict[str, Path], title: str = ""):
-    """One panel per operator evaluated alone in any run, and one for the chained task."""
+def plot_success(runs: dict[str, Path], title: str = "", x: str = "frames"):
+    """One panel per operator evaluated alone in any run, and one for the chained task, against
+    ``x``: ``frames`` (thousands) or ``minutes`` of training (:func:`wall_seconds`: what a wall-time
+    bar reads, so runs on machines of different speed part where their frames would not)."""
     import matplotlib.pyplot as plt
+    if x not in ("frames", "minutes"):
+        raise ValueError(f"x={x!r}: choose frames or minutes")
     frames = {label: load_run(d) for label, d in runs.items()}
     ops = sorted({c.split("/")[-1] for df in frames.values() for c in df.columns if c.startswith("eval/success/")})
     panels = [*(f"eval/success/{o}" for o in ops), "eval/chained_success"]
@@ -24,9 +28,10 @@ def plot_success(runs: dict[str, Path], title: str = ""):
         for i, (label, df) in enumerate(frames.items()):       # one colour per run in every panel
             if col in df:
                 s = df[col].dropna()
-                ax.plot(s.index / 1000, s.values, marker="o", markersize=3, label=label, color=f"C{i}")
+                at = s.index / 1000 if x == "frames" else wall_seconds(df).reindex(s.index, method="ffill") / 60
+                ax.plot(at, s.values, marker="o", markersize=3, label=label, color=f"C{i}")
         ax.set_title("chained" if col == "eval/chained_success" else col.split("/")[-1] + " alone", fontsize=9)
-        ax.set_xlabel("k frames", fontsize=8)
+        ax.set_xlabel("k frames" if x == "frames" else "minutes of training", fontsize=8)
         ax.set_ylim(-0.05, 1.05)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success")
@@ -153,7 +158,7 @@ def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], titl
     for ax, metric in zip(axes[0], metrics):
         name = metric.split("/")[-1]
         ax.set_title("chained" if name == "chained_success" else f"{name} alone", fontsize=9)
-        ax.set_xlabel("k frames", fontsize=8)
+        ax.set_xlabel("k frames" if x == "frames" else "minutes of training", fontsize=8)
         ax.set_ylim(-0.05, 1.05)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success (mean; band: min-max over seeds)", fontsize=8)

@@ -1,4 +1,5 @@
-"""Success against frames for several runs in one PNG (trainers.curves, as notebooks/runs.ipynb).
+"""Success against frames (or ``x=minutes`` of training) for several runs in one PNG (trainers.curves,
+as notebooks/runs.ipynb).
 
     python bench/learning/plot_curves.py out=bench/figures/stack.png title=STACK \
         "curves.demo-guided SAC-X=runs/bench_chained/stack_demos" "curves.SAC-X=runs/bench_chained/stack_sacx"
@@ -18,10 +19,10 @@ from trainers.curves import plot_success  # noqa: E402
 
 
 def main():
-    args = options(__doc__, {"out": None, "title": "", "curves": {}})
+    args = options(__doc__, {"out": None, "title": "", "curves": {}, "x": "frames"})
     if args.out is None or not args.curves:
         raise SystemExit("out=<file.png> and at least one curves.<label>=<run_dir> are required")
-    fig = plot_success({label: Path(d) for label, d in args.curves.items()}, args.title)
+    fig = plot_success({label: Path(d) for label, d in args.curves.items()}, args.title, args.x)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=120)
     print(f"figure={args.out}")
