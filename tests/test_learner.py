@@ -9,7 +9,7 @@ from envs.features import OPERATOR_OBS_DIM
 from trainers.algorithms import algorithm
 from rlops.planner import Planner
 from trainers.learner import Learner, NonFiniteError, resolve_device
-from trainers.train import heads_of
+from trainers.train import check_config, heads_of
 
 B = 32
 
@@ -139,6 +139,8 @@ def test_scene_inputs_name_the_heads_that_read_the_scene():
     assert dict(zip(heads, changed.tolist())) == reads
     with pytest.raises(ValueError, match=r"learner.scene_inputs names \['reech'\], not operators of domain"):
         heads_of(config("env.scene_objects=3", "learner.scene_inputs=[reech]"), task)
+    with pytest.raises(ValueError, match=r"learner.scene_inputs=\['reach'\] needs a scene to read: set env.scene_objects"):
+        check_config(config("learner.scene_inputs=[reach]"))
 
 
 def test_the_learner_does_not_import_the_cube_world():

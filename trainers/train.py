@@ -70,6 +70,9 @@ def check_config(cfg):
     if cfg.scheduler.name == "learned" and cfg.collector.kind != "single":
         raise ValueError("scheduler=learned keeps its Q-table in the env, so it needs collector.kind=single "
                          f"(got collector.kind={cfg.collector.kind})")
+    if cfg.learner.scene_inputs is not None and not cfg.env.scene_objects:
+        raise ValueError(f"learner.scene_inputs={list(cfg.learner.scene_inputs)} needs a scene to read: set "
+                         "env.scene_objects=M (M > 0), or learner.scene_inputs=null")
     check_mix(cfg, algo)
 
 
