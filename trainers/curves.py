@@ -158,7 +158,7 @@ def plot_over_seeds(groups: dict[str, dict[int, Path]], metrics: list[str], titl
     for ax, metric in zip(axes[0], metrics):
         name = metric.split("/")[-1]
         ax.set_title("chained" if name == "chained_success" else f"{name} alone", fontsize=9)
-        ax.set_xlabel("k frames" if x == "frames" else "minutes of training", fontsize=8)
+        ax.set_xlabel("k frames", fontsize=8)
         ax.set_ylim(-0.05, 1.05)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success (mean; band: min-max over seeds)", fontsize=8)
