@@ -56,15 +56,15 @@ def test_readme_names_every_metric_a_run_logs(short_run):
 
 
 def test_a_batch_logs_where_its_time_went(short_run):
-    """Collecting and learning sum to the batch's wall time (the first two batches follow no evaluation or
-    checkpoint, whose seconds land in the next batch's frames/s); an evaluation logs its own."""
+    """The previous batch's bookkeeping, collecting and learning sum to the batch's wall time, the one behind
+    its frames/s; an evaluation logs its own seconds, which the next batch's bookkeeping carries."""
     by = {}
     for f, m, v in metrics(short_run):
         by.setdefault(f, {})[m] = v
     for f in (100, 200, 300, 400):
-        wall, parts = 100 / by[f]["frames_per_s"], by[f]["time/collect_s"] + by[f]["time/learn_s"]
-        assert min(by[f]["time/collect_s"], by[f]["time/learn_s"]) > 0 and parts <= wall * 1.01
-        assert f > 200 or parts >= 0.9 * wall
+        parts = [by[f][f"time/{part}_s"] for part in ("bookkeeping", "collect", "learn")]
+        assert min(parts[1:]) > 0 and sum(parts) == pytest.approx(100 / by[f]["frames_per_s"], rel=1e-3)
+    assert by[100]["time/bookkeeping_s"] == 0 < by[200]["time/bookkeeping_s"]
     assert by[400]["time/eval_s"] > 0 and all("time/eval_s" not in by[f] for f in (100, 200, 300))
 
 

@@ -266,9 +266,11 @@ def train(cfg: DictConfig, run_dir: Path, tags: list[str] = ()) -> Path:
                 row[f"train/steps/{name}"] = s["mean_steps"]
         stats = OperatorStats(run.task.operators)
         row["train/physics_blowups"] = int(batch["next", "physics_blowup"].sum())      # episodes the env cut
-        row["frames_per_s"] = (run.frames - bar.n) / max(time.time() - t0, 1e-9)
-        row["time/collect_s"], row["time/learn_s"] = t_collected - t_done, time.time() - t_collected
-        t0 = time.time()
+        now = time.time()          # the batch's wall splits exactly into bookkeeping, collecting and learning
+        row["frames_per_s"] = (run.frames - bar.n) / max(now - t0, 1e-9)
+        row["time/bookkeeping_s"] = t_done - t0     # the previous batch's evaluation, logging and checkpoint
+        row["time/collect_s"], row["time/learn_s"] = t_collected - t_done, now - t_collected
+        t0 = now
         if run.frames >= next_eval:
             latest = run.evaluate()
             row.update(latest)
