@@ -27,6 +27,8 @@ DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, c
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
 CENTRED = 0.01          # e14: a cube this far off its base's centre (xy) earns a quarter of the centring term
+REACH_HOVER = 0.05      # e15: reach keeps the TCP this far above its cube's centre until over it (scripted HOVER)
+REACH_OVER = 0.01       # e15: within this xy distance of its cube reach may come down
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -114,6 +116,17 @@ def _centre(table: dict) -> dict:
     return {**table, "stack": (*table["stack"], "e14")}
 
 
+def _reach_from_above(table: dict) -> dict:
+    """Reach loses up to ``SPARSE`` per step (e15) for coming down before it is over its cube: for a TCP
+    below ``REACH_HOVER`` over the cube's centre, or a downward command, while more than ``REACH_OVER``
+    away in x-y; the scripted reach's path (rise, cross, descend). A reach reads its own cube only, so
+    whatever the last operator left under the fingers is swept off on a low path: on INSERT2 the learned
+    reach pulled the seated cube0 out of its slot 8 times in 10 episodes (``cubes_rl_withdraw.pt``, chained
+    0.60), the scripted reach in its place never (0.70, its failures the learned insert's), and the learned
+    insert hands over with the TCP 0.7 cm below the seated cube's top (bench/RESULTS.md)."""
+    return {**table, "reach": (*table["reach"], "e15")}
+
+
 STACK_RL = _centre(_toward(_graded_let_go(RLOPS)))   # stack_rl's table (and cubes_rl's)
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
@@ -122,9 +135,10 @@ REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "
            "rlops_withdraw": _withdraw(RLOPS), "rlops_withdraw_centre": _centre(_withdraw(RLOPS)),
            "rlops_graded_let_go_toward_centre": STACK_RL, "rlops_graded_let_go_toward_centre_withdraw": _withdraw(STACK_RL),
            "rlops_graded_let_go_toward_centre_stack_withdraw": _withdraw(STACK_RL, ("stack",)),
-           "rlops_graded_let_go_toward_centre_withdraw_insert": _insert_let_go(_withdraw(STACK_RL))}
+           "rlops_graded_let_go_toward_centre_withdraw_insert": _insert_let_go(_withdraw(STACK_RL)),
+           "rlops_graded_let_go_toward_centre_withdraw_reach_above": _reach_from_above(_withdraw(STACK_RL))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
-            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "penalties",
+            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "e15", "penalties",
             "knocked_extra", "undone")
 
 
@@ -183,6 +197,7 @@ class CubeRewards:
                   & (cube[:, 2] - goal[:, 2] + 2 * CUBE_HALF > C.ON_TOP_DZ) & ~s["contact_cube_tray"][rows, blk])
         released = ~s["contact_cube_finger"][rows, blk].any(-1)
         goal_xy, goal_dz = (cube - goal)[:, :2].norm(dim=-1), cube[:, 2] - goal[:, 2]
+        tcp_xy = (cube - s["tcp_pos"])[:, :2].norm(dim=-1)
         stacked = placed & released & (goal_xy < C.ON_TOP_XY)                          # the task's on_top
         drop_zone = (placed | (onto_cube & (goal_xy < C.ABOVE_XY) & (goal_dz > 0) & (goal_dz < DROP_HEIGHT))
                      | ((tgt >= N) & (goal_xy < C.SLOT_XY) & (goal_dz < DROP_HEIGHT)))              # in a slot's throat
@@ -216,6 +231,8 @@ class CubeRewards:
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             SPARSE * ((s["tcp_pos"][:, 2] - cube[:, 2]) / WITHDRAWN).clamp(0, 1) * done,  # e13
             2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
+            -SPARSE * (tcp_xy > REACH_OVER) * torch.maximum(                          # e15
+                ((cube[:, 2] + REACH_HOVER - s["tcp_pos"][:, 2]) / REACH_HOVER).clamp(0, 1), (-a[:, 2]).clamp(0, 1)),
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all
