@@ -420,29 +420,27 @@ def test_the_withdraw_variants_change_only_the_operators_they_name():
            {o: t for o, t in base.items() if o not in ("stack", "insert")}
 
 
-def test_reach_from_above_costs_reach_a_low_or_falling_tcp_until_over_its_cube(make_operator_env):
-    """``..._reach_above``: far from its cube in x-y, reach loses SPARSE for a TCP at the cube's height and
-    for a full downward command, nothing hovering at REACH_HOVER over it or coming down over it; no other
+def test_reach_from_above_costs_reach_a_tcp_under_the_cone_over_its_cube(make_operator_env):
+    """``..._reach_above``: reach loses SPARSE for a TCP at its cube's height 10 cm away, half that at half the
+    hover height, nothing at REACH_HOVER over it, on the cone near it or at the grasp point; no other
     operator's reward changes."""
     from envs.rewards import REACH_HOVER, SPARSE, CubeRewards
     env, task = make_operator_env("stack")
     td = env.reset()
     g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
     k = task.operators.index("reach")
-    td["binding"] = torch.tensor([[g, c0, c1]])
+    td["binding"], td["action"] = torch.tensor([[g, c0, c1]]), torch.tensor([[0.0, 0.0, -1.0, 1.0]])
     cube = td["state", "cube_pos"][0, 0]
 
-    def at(dx: float, dz: float, a_z: float):
+    def at(dx: float, dz: float):
         p = td.clone()
         p["state", "tcp_pos"][0] = cube + torch.tensor([dx, 0.0, dz])
-        p["action"] = torch.tensor([[0.0, 0.0, a_z, 1.0]])
         return p
     plain = CubeRewards(task, 2, "rlops_graded_let_go_toward_centre_withdraw")
     above = CubeRewards(task, 2, "rlops_graded_let_go_toward_centre_withdraw_reach_above")
     cost = lambda p: (plain(p, p)[0] - above(p, p)[0])[0]
     others = [i for i in range(len(task.operators)) if i != k]
-    for p, expected in ((at(0.10, 0.0, 0.0), SPARSE), (at(0.10, REACH_HOVER, -1.0), SPARSE),
-                        (at(0.10, REACH_HOVER / 2, 1.0), SPARSE / 2), (at(0.10, REACH_HOVER, 0.0), 0.0),
-                        (at(0.005, 0.0, -1.0), 0.0)):
+    for p, expected in ((at(0.10, 0.0), SPARSE), (at(0.10, REACH_HOVER / 2), SPARSE / 2), (at(0.10, REACH_HOVER), 0.0),
+                        (at(0.02, 0.02), 0.0), (at(0.02, 0.0), SPARSE * 0.02 / REACH_HOVER), (at(0.0, 0.0), 0.0)):
         assert cost(p)[k].item() == pytest.approx(expected, abs=1e-4)
         assert torch.allclose(cost(p)[others], torch.zeros(len(others)))
