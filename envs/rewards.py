@@ -27,7 +27,8 @@ DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, c
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
 CENTRED = 0.01          # e14: a cube this far off its base's centre (xy) earns a quarter of the centring term
-REACH_HOVER = 0.05      # e15: reach keeps the TCP this far above its cube's centre, and as high as it is far
+REACH_HOVER = 0.05      # e15: reach keeps the TCP this far above its cube's centre while far from it,
+REACH_FREE = 0.04       # e15: and comes down freely within this xy distance (the floor ramps up over the next 4 cm)
 
 
 # Table III: each operator's reward is the sum of its elements (plus the shared penalties).
@@ -116,15 +117,16 @@ def _centre(table: dict) -> dict:
 
 
 def _reach_from_above(table: dict) -> dict:
-    """Reach loses up to ``SPARSE`` per step (e15) for its TCP below a cone over its cube: as high over the
-    cube's centre as it is away from it in x-y, ``REACH_HOVER`` at most, in proportion to the shortfall.
-    It comes down on its cube from above, as the scripted reach does (rise, cross, descend). A reach reads
-    its own cube only, so whatever the last operator left under the fingers is swept off on a low path: on
-    INSERT2 the learned reach pulled the seated cube0 out of its slot 8 times in 10 episodes
-    (``cubes_rl_withdraw.pt``, chained 0.60), the scripted reach in its place never (0.70, its failures the
-    learned insert's), and the learned insert hands over with the TCP 0.7 cm below the seated cube's top
-    (bench/RESULTS.md). A first version (the full cost for any downward command or a TCP under the hover
-    height more than 1 cm from the cube) left reach without one success in 30 k frames."""
+    """Reach loses up to ``SPARSE`` per step (e15), in proportion to the shortfall, for its TCP below a floor
+    ``REACH_HOVER`` over its cube's centre while more than ``2 * REACH_FREE`` away in x-y, the floor ramping
+    down to nothing at ``REACH_FREE``: it crosses high and comes down near its cube, as the scripted reach
+    does (rise, cross, descend). A reach reads its own cube only, so whatever the last operator left under
+    the fingers is swept off on a low path: on INSERT2 the learned reach pulled the seated cube0 out of its
+    slot 8 times in 10 episodes (``cubes_rl_withdraw.pt``, chained 0.60), the scripted reach in its place
+    never (0.70, its failures the learned insert's), and the learned insert hands over with the TCP 0.7 cm
+    below the seated cube's top (bench/RESULTS.md). Two tighter floors left reach without one success in
+    30 k frames: the full cost for any downward command or a low TCP beyond 1 cm, and a cone as high as the
+    TCP is far (the head hovered 5 cm over its cube)."""
     return {**table, "reach": (*table["reach"], "e15")}
 
 
@@ -232,7 +234,8 @@ class CubeRewards:
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             SPARSE * ((s["tcp_pos"][:, 2] - cube[:, 2]) / WITHDRAWN).clamp(0, 1) * done,  # e13
             2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
-            -SPARSE * ((cube[:, 2] + tcp_xy.clamp(max=REACH_HOVER) - s["tcp_pos"][:, 2]) / REACH_HOVER).clamp(0, 1),  # e15
+            -SPARSE * (cube[:, 2] + REACH_HOVER * ((tcp_xy - REACH_FREE) / REACH_FREE).clamp(0, 1)   # e15
+                       - s["tcp_pos"][:, 2]).clamp(min=0).div(REACH_HOVER).clamp(max=1),
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all

@@ -420,11 +420,11 @@ def test_the_withdraw_variants_change_only_the_operators_they_name():
            {o: t for o, t in base.items() if o not in ("stack", "insert")}
 
 
-def test_reach_from_above_costs_reach_a_tcp_under_the_cone_over_its_cube(make_operator_env):
+def test_reach_from_above_costs_reach_a_low_tcp_away_from_its_cube(make_operator_env):
     """``..._reach_above``: reach loses SPARSE for a TCP at its cube's height 10 cm away, half that at half the
-    hover height, nothing at REACH_HOVER over it, on the cone near it or at the grasp point; no other
-    operator's reward changes."""
-    from envs.rewards import REACH_HOVER, SPARSE, CubeRewards
+    hover height, nothing at REACH_HOVER over it; a quarter at the cube's height 5 cm away (the floor's ramp),
+    nothing at it within REACH_FREE; no other operator's reward changes."""
+    from envs.rewards import REACH_FREE, REACH_HOVER, SPARSE, CubeRewards
     env, task = make_operator_env("stack")
     td = env.reset()
     g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
@@ -441,6 +441,6 @@ def test_reach_from_above_costs_reach_a_tcp_under_the_cone_over_its_cube(make_op
     cost = lambda p: (plain(p, p)[0] - above(p, p)[0])[0]
     others = [i for i in range(len(task.operators)) if i != k]
     for p, expected in ((at(0.10, 0.0), SPARSE), (at(0.10, REACH_HOVER / 2), SPARSE / 2), (at(0.10, REACH_HOVER), 0.0),
-                        (at(0.02, 0.02), 0.0), (at(0.02, 0.0), SPARSE * 0.02 / REACH_HOVER), (at(0.0, 0.0), 0.0)):
+                        (at(1.25 * REACH_FREE, 0.0), SPARSE / 4), (at(REACH_FREE - 0.005, 0.0), 0.0), (at(0.0, 0.0), 0.0)):
         assert cost(p)[k].item() == pytest.approx(expected, abs=1e-4)
         assert torch.allclose(cost(p)[others], torch.zeros(len(others)))
