@@ -130,6 +130,15 @@ def _reach_from_above(table: dict) -> dict:
     return {**table, "reach": (*table["reach"], "e15")}
 
 
+def _reach_grasp(table: dict) -> dict:
+    """Reach also scores ``SPARSE`` per step while the planner's effect of it holds, its cube graspable (the TCP
+    within ``GRASP_DISTANCE``, 1 cm, the fingers apart) (e16). e4 pays 0.80 at 2 cm and 0.90 at 1 cm and Table III's
+    success test accepts 2 cm, but the planner moves on to close only once graspable holds: learned chains that fail
+    loop on 45-step reaches that come within 2 cm and never make their cube graspable (bench/RESULTS.md, "The reach
+    loop")."""
+    return {**table, "reach": (*table["reach"], "e16")}
+
+
 STACK_RL = _centre(_toward(_graded_let_go(RLOPS)))   # stack_rl's table (and cubes_rl's)
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
@@ -139,10 +148,11 @@ REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "
            "rlops_graded_let_go_toward_centre": STACK_RL, "rlops_graded_let_go_toward_centre_withdraw": _withdraw(STACK_RL),
            "rlops_graded_let_go_toward_centre_stack_withdraw": _withdraw(STACK_RL, ("stack",)),
            "rlops_graded_let_go_toward_centre_withdraw_insert": _insert_let_go(_withdraw(STACK_RL)),
-           "rlops_graded_let_go_toward_centre_withdraw_reach_above": _reach_from_above(_withdraw(STACK_RL))}
+           "rlops_graded_let_go_toward_centre_withdraw_reach_above": _reach_from_above(_withdraw(STACK_RL)),
+           "rlops_graded_let_go_toward_centre_reach_grasp": _reach_grasp(STACK_RL)}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
-            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "e15", "penalties",
-            "knocked_extra", "undone")
+            "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "e15", "e16",
+            "penalties", "knocked_extra", "undone")
 
 
 def resting(s) -> torch.Tensor:
@@ -236,6 +246,7 @@ class CubeRewards:
             2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
             -SPARSE * (cube[:, 2] + REACH_HOVER * ((tcp_xy - REACH_FREE) / REACH_FREE).clamp(0, 1)   # e15
                        - s["tcp_pos"][:, 2]).clamp(min=0).div(REACH_HOVER).clamp(max=1),
+            SPARSE * ((d_ee < C.GRASP_DISTANCE) & (fingers > C.GRASP_MIN_OPENING).all(-1)).float(),   # e16
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all

@@ -444,3 +444,30 @@ def test_reach_from_above_costs_reach_a_low_tcp_away_from_its_cube(make_operator
                         (at(1.25 * REACH_FREE, 0.0), SPARSE / 4), (at(REACH_FREE - 0.005, 0.0), 0.0), (at(0.0, 0.0), 0.0)):
         assert cost(p)[k].item() == pytest.approx(expected, abs=1e-4)
         assert torch.allclose(cost(p)[others], torch.zeros(len(others)))
+
+
+def test_reach_grasp_pays_reach_where_its_cube_is_graspable(make_operator_env):
+    """``..._reach_grasp``: reach gains SPARSE with the TCP 5 mm from its cube and the fingers apart (the planner's
+    graspable), nothing at 15 mm (inside Table III's 2 cm success) or with a finger under GRASP_MIN_OPENING;
+    no other operator's reward changes."""
+    from envs.constants import GRASP_MIN_OPENING
+    from envs.rewards import SPARSE, CubeRewards
+    env, task = make_operator_env("stack")
+    td = env.reset()
+    g, c0, c1 = (task.objects.index(o) for o in ("gripper", "cube0", "cube1"))
+    k = task.operators.index("reach")
+    td["binding"], td["action"] = torch.tensor([[g, c0, c1]]), torch.tensor([[0.0, 0.0, 0.0, 1.0]])
+    cube = td["state", "cube_pos"][0, 0]
+
+    def at(dx: float, fingers: float):
+        p = td.clone()
+        p["state", "tcp_pos"][0] = cube + torch.tensor([dx, 0.0, 0.0])
+        p["state", "finger_open"][0] = torch.tensor([1.0, fingers])
+        return p
+    plain = CubeRewards(task, 2, "rlops_graded_let_go_toward_centre")
+    grasp = CubeRewards(task, 2, "rlops_graded_let_go_toward_centre_reach_grasp")
+    gain = lambda p: (grasp(p, p)[0] - plain(p, p)[0])[0]
+    others = [i for i in range(len(task.operators)) if i != k]
+    for p, expected in ((at(0.005, 1.0), SPARSE), (at(0.015, 1.0), 0.0), (at(0.005, GRASP_MIN_OPENING - 0.05), 0.0)):
+        assert gain(p)[k].item() == pytest.approx(expected, abs=1e-5)
+        assert torch.allclose(gain(p)[others], torch.zeros(len(others)))

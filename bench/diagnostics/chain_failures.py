@@ -34,7 +34,8 @@ PLACING = ("stack", "insert")
 
 
 def episode(env, task, policy):
-    """One chained episode: (success, [[operator, its objects, steps, success held], ...], undone
+    """One chained episode: (success, [[operator, its objects, steps, success held, where it ended: the
+    TCP's distance to its cube in mm and the lesser finger opening], ...], undone
     goal atoms [(step, atom, operator running)], the operator running at the end, and at each handover
     after a stack or insert (the TCP's height over the placed cube's top in cm, the cube's horizontal
     offset from its rest point, on its base or in its slot, in mm))."""
@@ -54,9 +55,13 @@ def episode(env, task, policy):
                 handovers.append((100 * float(s["tcp_pos"][0, 2] - cube[2] - CUBE_HALF), 1000 * float(off)))
             placing, target = cube_of(td["binding"])
             bound = [objects[i] for i in td["binding"][0, 1:].tolist() if objects[i]]
-            runs.append([task.operators[op], ">".join(bound), 0, False])
+            runs.append([task.operators[op], ">".join(bound), 0, False, None])
         runs[-1][2] += 1
         runs[-1][3] |= bool(td["next", "operator_success"][0, op])
+        s = td["next", "state"]
+        if placing[0] >= 0:
+            reach_mm = 1000 * float((s["cube_pos"][0, placing[0]] - s["tcp_pos"][0]).norm())
+            runs[-1][4] = (reach_mm, float(s["finger_open"][0].min()))
         now = td["next", "predicates"][0] & goal_atoms
         if last is not None:
             undone += [(t, names[i], runs[-1][0]) for i in (last & ~now).nonzero().flatten().tolist()]
@@ -68,7 +73,10 @@ def episode(env, task, policy):
 
 
 def describe(runs) -> str:
-    return " ".join(f"{op}[{objects}]{n}{'+' if ok else '-'}" for op, objects, n, ok in runs)
+    """``op[objects]<steps><+ if its success test held>``, and for reach where it ended: ``@<TCP to cube
+    mm>/<lesser finger opening>`` (the planner's graspable, which ends a reach, asks 10 mm and 0.4)."""
+    end = lambda op, e: f"@{e[0]:.0f}/{e[1]:.2f}" if op == "reach" and e else ""
+    return " ".join(f"{op}[{objects}]{n}{'+' if ok else '-'}{end(op, e)}" for op, objects, n, ok, e in runs)
 
 
 def main():
