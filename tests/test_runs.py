@@ -191,7 +191,7 @@ def test_every_recipe_builds_its_learner(experiment):
     assert set(learner.trained_heads) == set(cfg.learner.heads or heads)
 
 
-@pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v5", "stack_rl_v4", "stack_rl_v3", "stack_rl_v2", "stack_rl_v1", "insert_rl", "insert_rl_v1", "cubes_rl", "cubes_rl_v1"])
+@pytest.mark.parametrize("experiment", ["stack_rl", "stack_rl_v6", "stack_rl_v5", "stack_rl_v4", "stack_rl_v3", "stack_rl_v2", "stack_rl_v1", "insert_rl", "insert_rl_v1", "cubes_rl", "cubes_rl_v1"])
 def test_the_rewards_alone_recipes_have_no_teacher_in_their_config(experiment):
     cfg = compose_train(f"experiment={experiment}")
     assert cfg.algo == "sacx" and cfg.demos.frames == 0 and cfg.demos.ratio == 0 and cfg.demos.path is None
