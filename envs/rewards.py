@@ -139,7 +139,7 @@ def _reach_grasp(table: dict) -> dict:
     return {**table, "reach": (*table["reach"], "e16")}
 
 
-STACK_RL = _centre(_toward(_graded_let_go(RLOPS)))   # stack_rl's table (and cubes_rl's)
+STACK_RL = _centre(_toward(_graded_let_go(RLOPS)))   # stack_rl_v5's and v6's table (and cubes_rl's); stack_rl adds e16
 # Each change measured alone and together (bench/RESULTS.md, "STACK from rewards alone").
 REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "rlops_toward": _toward(RLOPS),
            "rlops_let_go_toward": _toward(_let_go(RLOPS)), "rlops_graded_let_go_toward": _toward(_graded_let_go(RLOPS)),

@@ -58,10 +58,10 @@ def episode(env, task, policy):
             runs.append([task.operators[op], ">".join(bound), 0, False, None])
         runs[-1][2] += 1
         runs[-1][3] |= bool(td["next", "operator_success"][0, op])
-        s = td["next", "state"]
+        after = td["next", "state"]
         if placing[0] >= 0:
-            reach_mm = 1000 * float((s["cube_pos"][0, placing[0]] - s["tcp_pos"][0]).norm())
-            runs[-1][4] = (reach_mm, float(s["finger_open"][0].min()))
+            to_cube_mm = 1000 * float((after["cube_pos"][0, placing[0]] - after["tcp_pos"][0]).norm())
+            runs[-1][4] = (to_cube_mm, float(after["finger_open"][0].min()))
         now = td["next", "predicates"][0] & goal_atoms
         if last is not None:
             undone += [(t, names[i], runs[-1][0]) for i in (last & ~now).nonzero().flatten().tolist()]
