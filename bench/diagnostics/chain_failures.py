@@ -38,12 +38,13 @@ def episode(env, task, policy):
     TCP's distance to its cube in mm and the lesser finger opening], ...], undone
     goal atoms [(step, atom, operator running)], the operator running at the end, and at each handover
     after a stack or insert (the TCP's height over the placed cube's top in cm, the cube's horizontal
-    offset from its rest point, on its base or in its slot, in mm))."""
+    offset from its rest point, on its base or in its slot, in mm)), and where each cube started (x, y in cm)."""
     goal_atoms = task.mask(task.goal[0][0])            # the goal's first conjunction, its positive atoms
     names, objects = task.atom_names(), [*task.objects, ""]      # a binding's last index: unbound
     cube_of = CubeBinding(task, env.base_env.num_cubes)
     runs, undone, last, handovers, placing, target = [], [], None, [], None, None
     td = env.reset()
+    start = (100 * td["state", "cube_pos"][0, :, :2]).tolist()
     for t in range(env.base_env.episode_steps):
         td = env.step(policy(td))
         op = int(td["operator"][0])
@@ -69,7 +70,7 @@ def episode(env, task, policy):
         if td["next", "done"][0]:
             break
         td = env.step_mdp(td)
-    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else "", handovers
+    return bool(td["next", "terminated"][0]), runs, undone, runs[-1][0] if runs else "", handovers, start
 
 
 def describe(runs) -> str:
@@ -111,7 +112,7 @@ def run_variant(env, task, policy, args, label: str) -> dict:
     env.set_seed(args.seed)
     wins, undone, ended, ran, handovers = 0, Counter(), Counter(), [], []
     for ep in range(args.episodes):
-        ok, runs, lost, last, handed = episode(env, task, policy)
+        ok, runs, lost, last, handed, start = episode(env, task, policy)
         handovers += handed
         wins += ok
         undone.update(f"{atom} in {op}" for _, atom, op in lost)
@@ -122,7 +123,8 @@ def run_variant(env, task, policy, args, label: str) -> dict:
             events = "; ".join(f"t={t} lost {atom} during {op}" for t, atom, op in lost)
             print(f"[{label}] ep {ep} {'OK  ' if ok else 'FAIL'} {describe(runs)}"
                   + (f" | {events}" if events else "")
-                  + (f" | clearance/offset {' '.join(f'{c:.1f}/{o:.0f}' for c, o in handed)} cm/mm" if handed else ""))
+                  + (f" | clearance/offset {' '.join(f'{c:.1f}/{o:.0f}' for c, o in handed)} cm/mm" if handed else "")
+                  + " | start " + " ".join(f"cube{i} ({x:.1f}, {y:.1f})" for i, (x, y) in enumerate(start)) + " cm")
     return {"success": wins / max(args.episodes, 1), "undone": undone, "ended": ended, "ran": ran,
             "handovers": handovers}
 
