@@ -39,12 +39,18 @@ def rest_point(state, thing: torch.Tensor) -> torch.Tensor:
     return rest
 
 
+def graspable(state) -> torch.Tensor:
+    """Each cube graspable, [B, N]: the TCP within ``GRASP_DISTANCE`` of its centre and both fingers open past
+    ``GRASP_MIN_OPENING`` (the predicate, and reach's e16 reward, read this one test)."""
+    tcp_dist = (state["cube_pos"] - state["tcp_pos"][:, None]).norm(dim=-1)
+    fingers_apart = (state["finger_open"] > C.GRASP_MIN_OPENING).all(-1, keepdim=True)
+    return (tcp_dist < C.GRASP_DISTANCE) & fingers_apart
+
+
 def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     """All state variables, indexed [B, *args] with gripper, block and thing axes."""
-    tcp, cube = state["tcp_pos"], state["cube_pos"]
+    cube = state["cube_pos"]
     h = height(state)
-    tcp_dist = (cube - tcp[:, None]).norm(dim=-1)                               # [B, N]
-    fingers_apart = (state["finger_open"] > C.GRASP_MIN_OPENING).all(-1, keepdim=True)
     speed = state["cube_linvel"].norm(dim=-1)
     acc = state["cube_acc"].norm(dim=-1)
     rel = cube[:, :, None] - thing_pos(state)[:, None]                          # [B, N, T, 3]
@@ -54,7 +60,7 @@ def state_variables(state: TensorDictBase) -> dict[str, torch.Tensor]:
     xy = (cube[:, :, None, :2] - cube[:, None, :, :2]).norm(dim=-1)
     return {
         "openGripper": state["last_gripper_action"] > C.GRIPPER_OPEN_ACTION,          # [B, 1]
-        "graspable": ((tcp_dist < C.GRASP_DISTANCE) & fingers_apart)[:, None],         # [B, 1, N]
+        "graspable": graspable(state)[:, None],                                        # [B, 1, N]
         "onTable": (state["contact_cube_tray"] | (h < C.ON_TABLE_HEIGHT)) & ~slotted.any(-1),
         "lifted": h > C.LIFTED_HEIGHT,
         "moving": (speed > C.MOVING_SPEED) & (acc < C.MOVING_MAX_ACCEL),

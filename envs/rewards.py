@@ -14,7 +14,7 @@ import torch
 from tensordict import TensorDictBase
 
 from envs import constants as C
-from envs.grounding import CubeBinding, rest_point
+from envs.grounding import CubeBinding, graspable, rest_point
 from envs.tray import CUBE_HALF, WORKSPACE_HIGH, WORKSPACE_LOW
 
 SPARSE = 1.5            # value of a sparse element inside its threshold (authors' code)
@@ -246,7 +246,7 @@ class CubeRewards:
             2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
             -SPARSE * (cube[:, 2] + REACH_HOVER * ((tcp_xy - REACH_FREE) / REACH_FREE).clamp(0, 1)   # e15
                        - s["tcp_pos"][:, 2]).clamp(min=0).div(REACH_HOVER).clamp(max=1),
-            SPARSE * ((d_ee < C.GRASP_DISTANCE) & (fingers > C.GRASP_MIN_OPENING).all(-1)).float(),   # e16
+            SPARSE * graspable(s)[rows, blk].float(),                                  # e16
             limit - 0.1 * knocked,                                                      # every operator
             -0.2 * knocked,                                                             # stack: -0.3 in all
             undone,                                                                     # x -undo_penalty, all
