@@ -409,7 +409,8 @@ def test_toward_scores_the_cubes_approach_to_its_goal_not_its_speed(make_operato
 
 def test_the_withdraw_variants_change_only_the_operators_they_name():
     """``rlops_..._stack_withdraw`` swaps e3/e4 for e13 in stack alone (insert keeps stack_rl's terms);
-    ``rlops_..._withdraw_insert`` withdraws both and adds the graded let-go to insert."""
+    ``rlops_..._withdraw_insert`` withdraws both and adds the graded let-go to insert; ``..._withdraw_reach_grasp``
+    withdraws both and adds e16 to reach alone."""
     from envs.rewards import REWARDS, STACK_RL
     base, both = STACK_RL, REWARDS["rlops_graded_let_go_toward_centre_withdraw"]
     stack_only = REWARDS["rlops_graded_let_go_toward_centre_stack_withdraw"]
@@ -418,6 +419,8 @@ def test_the_withdraw_variants_change_only_the_operators_they_name():
     assert insert_let_go["insert"] == (*both["insert"], "e1_graded_let_go") and insert_let_go["stack"] == both["stack"]
     assert {o: t for o, t in stack_only.items() if o not in ("stack", "insert")} == \
            {o: t for o, t in base.items() if o not in ("stack", "insert")}
+    reach_grasp = REWARDS["rlops_graded_let_go_toward_centre_withdraw_reach_grasp"]
+    assert reach_grasp == {**both, "reach": (*both["reach"], "e16")}
 
 
 def test_reach_from_above_costs_reach_a_low_tcp_away_from_its_cube(make_operator_env):
