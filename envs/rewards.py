@@ -135,7 +135,8 @@ def _reach_grasp(table: dict) -> dict:
     within ``GRASP_DISTANCE``, 1 cm, the fingers apart) (e16). e4 pays 0.80 at 2 cm and 0.90 at 1 cm and Table III's
     success test accepts 2 cm, but the planner moves on to close only once graspable holds: learned chains that fail
     loop on 45-step reaches that come within 2 cm and never make their cube graspable (bench/RESULTS.md, "The reach
-    loop")."""
+    loop"). On the task mix with ``_withdraw`` STACK chained 1.00 and the loop was gone, but INSERT fell from 0.90 to
+    0.74, the learned insert now the failing operator (seed 0, 120 k)."""
     return {**table, "reach": (*table["reach"], "e16")}
 
 
