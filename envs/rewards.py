@@ -26,7 +26,7 @@ PLACED = 5.0            # e11: the cube rests where it goes, released (above any
 DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, centred, lands on it if let go
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
-CENTRED = 0.01          # e14: a cube this far off its base's centre (xy) earns a quarter of the centring term
+CENTRED = 0.01          # e14: a cube this far off its base's (or slot's) centre (xy) earns a quarter of the centring term
 REACH_HOVER = 0.05      # e15: reach keeps the TCP this far above its cube's centre while far from it,
 REACH_FREE = 0.04       # e15: and comes down freely within this xy distance (the floor ramps up over the next 4 cm)
 
@@ -107,13 +107,17 @@ def _withdraw(table: dict, operators: tuple = ("stack", "insert")) -> dict:
     return {**table, **{o: (*(swap.get(e, e) for e in table[o]), "e13") for o in operators}}
 
 
-def _centre(table: dict) -> dict:
+def _centre(table: dict, operators: tuple = ("stack",)) -> dict:
     """Stack also scores its cube centred over its base (e14, 2 x ``SPARSE`` at the centre, a quarter
     at ``CENTRED``), carried or placed. The learned stack set its cube 13-16 mm off its base's centre
     (on_top accepts 20 mm), the scripted one 2 mm, and the next reach clipped the overhang, scripted
     or learned; e10 paid 0.87 against 0.98 and e11 the same +5 for either (bench/RESULTS.md, "One set
-    of operators"). Measured on the task mix with ``_withdraw``: the cube lands 4 mm off centre, TOWER3 0.75."""
-    return {**table, "stack": (*table["stack"], "e14")}
+    of operators"). Measured on the task mix with ``_withdraw``: the cube lands 4 mm off centre, TOWER3 0.75.
+    ``operators=("insert",)``: insert scores its cube centred over its slot the same way. The learned insert
+    heads of the withdraw mix set the cube down 4-15 mm off the slot's centre, on its rim or bevel, and then
+    hold still until the time-out (e10's slope there is a hundredth per mm; the throat's clearance is 0.5 mm),
+    where the scripted insert centres to 0.3 mm first (bench/RESULTS.md, "The insert head's rim")."""
+    return {**table, **{o: (*table[o], "e14") for o in operators}}
 
 
 def _reach_from_above(table: dict) -> dict:
@@ -151,7 +155,8 @@ REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "
            "rlops_graded_let_go_toward_centre_withdraw_insert": _insert_let_go(_withdraw(STACK_RL)),
            "rlops_graded_let_go_toward_centre_withdraw_reach_above": _reach_from_above(_withdraw(STACK_RL)),
            "rlops_graded_let_go_toward_centre_reach_grasp": _reach_grasp(STACK_RL),
-           "rlops_graded_let_go_toward_centre_withdraw_reach_grasp": _reach_grasp(_withdraw(STACK_RL))}
+           "rlops_graded_let_go_toward_centre_withdraw_reach_grasp": _reach_grasp(_withdraw(STACK_RL)),
+           "rlops_graded_let_go_toward_centre_withdraw_slot_centre": _centre(_withdraw(STACK_RL), ("insert",))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
             "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "e15", "e16",
             "penalties", "knocked_extra", "undone")
@@ -245,7 +250,7 @@ class CubeRewards:
             PLACED * done.float(),                                                      # e11
             TOWARD * (d_goal_before - d_goal) * has_tgt.float(),                        # e12
             SPARSE * ((s["tcp_pos"][:, 2] - cube[:, 2]) / WITHDRAWN).clamp(0, 1) * done,  # e13
-            2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * onto_cube.float(),     # e14
+            2 * SPARSE * (1 - torch.tanh(goal_xy / CENTRED)) * has_tgt.float(),       # e14
             -SPARSE * (cube[:, 2] + REACH_HOVER * ((tcp_xy - REACH_FREE) / REACH_FREE).clamp(0, 1)   # e15
                        - s["tcp_pos"][:, 2]).clamp(min=0).div(REACH_HOVER).clamp(max=1),
             SPARSE * graspable(s)[rows, blk].float(),                                  # e16

@@ -421,6 +421,34 @@ def test_the_withdraw_variants_change_only_the_operators_they_name():
            {o: t for o, t in base.items() if o not in ("stack", "insert")}
     reach_grasp = REWARDS["rlops_graded_let_go_toward_centre_withdraw_reach_grasp"]
     assert reach_grasp == {**both, "reach": (*both["reach"], "e16")}
+    assert REWARDS["rlops_graded_let_go_toward_centre_withdraw_slot_centre"] == {**both, "insert": (*both["insert"], "e14")}
+
+
+def test_slot_centre_pays_insert_for_a_cube_centred_over_its_slot(make_operator_env):
+    """``..._withdraw_slot_centre``: insert scores 2 x SPARSE for its cube at its slot's centre, about 1.5 more
+    2 mm off it than 9 mm off (on the rim); the other operators' rewards are the withdraw table's."""
+    from envs.grounding import rest_point
+    from envs.rewards import SPARSE, CubeRewards
+    env, task = make_operator_env("insert")
+    td = env.reset()
+    g, c0, s0 = (task.objects.index(o) for o in ("gripper", "cube0", "slot0"))
+    k = task.operators.index("insert")
+    seat = rest_point(td["state"], torch.tensor([1]))[0]                 # slot0 is thing 1 of a one-cube world
+    td["binding"], td["action"] = torch.tensor([[g, c0, s0]]), torch.tensor([[0.0, 0.0, 0.0, -1.0]])
+    td["state", "contact_cube_finger"][0, 0] = True
+    plain = CubeRewards(task, 1, "rlops_graded_let_go_toward_centre_withdraw")
+    centre = CubeRewards(task, 1, "rlops_graded_let_go_toward_centre_withdraw_slot_centre")
+
+    def gain(dx: float):
+        out = td.clone()
+        out["state", "cube_pos"][0, 0] = seat + torch.tensor([dx, 0.0, 0.02])      # held 2 cm over the seat
+        out["state", "tcp_pos"][0] = out["state", "cube_pos"][0, 0]
+        r_plain, r_centre = plain(out, out)[0][0], centre(out, out)[0][0]
+        others = [i for i in range(len(task.operators)) if i != k]
+        assert torch.equal(r_plain[others], r_centre[others])
+        return (r_centre[k] - r_plain[k]).item()
+    assert gain(0.0) == pytest.approx(2 * SPARSE, abs=1e-4)
+    assert gain(0.002) - gain(0.009) > 1.4
 
 
 def test_reach_from_above_costs_reach_a_low_tcp_away_from_its_cube(make_operator_env):

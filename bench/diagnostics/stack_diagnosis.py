@@ -6,8 +6,10 @@ training-like episodes, phase by phase.
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted            # the scripted operators
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<run> policy=scripted rewards=paper   # scored by another table
     python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<insert run> operator=insert        # the insert head
+    python bench/diagnostics/stack_diagnosis.py checkpoint=runs/<mix run> operator=insert task=insert   # a mix's head on one task
 
-Runs the run's own training env (task, episode length, scheduler, rewards) for ``episodes``
+Runs the run's own training env (task, episode length, scheduler, rewards; ``task=<name>`` another task of
+its world at that task's own length) for ``episodes``
 episodes with the learned heads acting as in training (or the scripted operators), and reads every
 step the operator runs. Per segment: where the bound cube starts and how close it gets to its rest
 point (on the base cube, or seated in the slot: xy error; height above the rest point while within
@@ -73,16 +75,17 @@ def phase_of(s, blk: int, tgt: int) -> tuple[str, float, float, bool, float]:
 
 def main():
     args = options(__doc__, {"checkpoint": "???", "episodes": 20, "seed": 7000, "deterministic": False,
-                             "policy": "learned", "rewards": None, "operator": "stack"})
+                             "policy": "learned", "rewards": None, "operator": "stack", "task": None})
     trained = Trained.open(args.checkpoint)
     cfg = trained.config
     if args.rewards:
         cfg.env.rewards = args.rewards
     episodes, seed = args.episodes, args.seed
     scripted = args.policy == "scripted"
-    env, task = trained.env(cfg.task, cfg.scheduler, seed=seed)       # the run's own training env
+    env, task = trained.env(args.task or cfg.task, cfg.scheduler, seed=seed)       # the run's own training env
     if args.operator not in task.operators:
-        raise SystemExit(f"operator={args.operator} is not one of {cfg.task.name}'s operators: {', '.join(task.operators)}")
+        raise SystemExit(f"operator={args.operator} is not one of {args.task or cfg.task.name}'s operators: "
+                         f"{', '.join(task.operators)}")
     op = task.operators.index(args.operator)
     binding = CubeBinding(task, env.base_env.num_cubes)
     learner = Learner(OmegaConf.merge(cfg.learner, {"device": "cpu"}), trained.algorithm,     # for its critic
