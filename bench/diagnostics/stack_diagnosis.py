@@ -15,7 +15,8 @@ step the operator runs. Per segment: where the bound cube starts and how close i
 point (on the base cube, or seated in the slot: xy error; height above the rest point while within
 ``ON_TOP_XY`` of a base, ``ABOVE_XY`` of a slot), whether it is ever *placed* (touching the base and
 off the tray; in a slot's throat, its centre less than half a cube above the tray), ever released
-there, its largest tilt, where it ends, and whether the operator succeeded (stacked or seated).
+there, its largest tilt, where it ends, for how many of its last steps the arm held still (``end_still``: xyz
+command under ``STILL``), and whether the operator succeeded (stacked or seated).
 Per phase of a step (carry, over the goal held, placed held, released on the goal, dropped
 elsewhere): steps, mean reward of the operator, the gripper command (its mean, its spread over the
 steps, the head's own pre-tanh scale on it, and by how much its critic values opening there: Q with
@@ -23,7 +24,8 @@ the gripper command at +1 minus Q of the action taken), and how fast and how str
 heads for the goal (its norm; its cosine with the goal's direction), which shows where the reward's
 optimum lies along the way and whether the head follows it. With a checkpoint, the critic's Q at
 each segment's first step against the discounted return the segment actually collected (a lower
-bound: it ignores what follows the segment). Last line: ``stacked=<segments stacked>/<segments>``
+bound: it ignores what follows the segment); an exported policy (``bench/policies/*.pt``) has no critic, and its Q
+columns read nan. Last line: ``stacked=<segments stacked>/<segments>``
 (``inserted=`` for insert).
 """
 from __future__ import annotations
@@ -46,6 +48,7 @@ from trainers.train import heads_of
 from trainers.trained import Trained
 
 PHASES = ("carry", "over_goal_held", "placed_held", "released_on_goal", "dropped_elsewhere")
+STILL = 0.05             # an xyz command this small holds the arm still (end_still: the segment's last such steps)
 
 
 def over_xy(tgt: int, num_cubes: int) -> float:
@@ -90,8 +93,11 @@ def main():
     binding = CubeBinding(task, env.base_env.num_cubes)
     learner = Learner(OmegaConf.merge(cfg.learner, {"device": "cpu"}), trained.algorithm,     # for its critic
                       env.observation_spec["operator_obs"].shape[-1], env.action_spec.shape[-1], *heads_of(cfg, task))
-    learner.load_state_dict(trained.state)
-    policy = ScriptedOperators(task, env.base_env.num_cubes) if scripted else operator_policy(learner.actor)
+    has_critic = "loss" in trained.state["models"]               # an exported policy has its actor only
+    if has_critic:
+        learner.load_state_dict(trained.state)
+    actor = learner.actor if has_critic else trained.actor
+    policy = ScriptedOperators(task, env.base_env.num_cubes) if scripted else operator_policy(actor)
     gamma = float(cfg.learner.gamma)
     exploration = ExplorationType.DETERMINISTIC if args.deterministic else ExplorationType.RANDOM
     phase_steps, phase_reward, phase_grip = defaultdict(int), defaultdict(float), defaultdict(float)
@@ -113,14 +119,15 @@ def main():
                     opened = td["action"].clone()
                     opened[:, 3] = 1.0                     # the taken action and the same with the gripper open, in one pass
                     actions = torch.cat([td["action"], opened]).unsqueeze(1).expand(-1, K, -1)
-                    q_taken, q_open = learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, column]
-                    grip_scale = float(learner.actor(td["operator_obs"])[1][0, op, 3])
+                    q_taken, q_open = (learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, column]
+                                       if has_critic else torch.full((2,), float("nan")))
+                    grip_scale = float(actor(td["operator_obs"])[1][0, op, 3])
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
                 to_goal_xy = (td["state", "cube_pos"][0, blk] - rest_point(td["state"], torch.tensor([tgt]))[0])[:2]
                 if running and current is None:
                     current = {"q0": float(q_taken), "ret": 0.0, "steps": 0, "min_xy": 1.0,
                                "min_dz_over": None, "placed": False, "released_over": False, "done": False,
-                               "max_tilt": 0.0}
+                               "max_tilt": 0.0, "still": 0}
                 td = env.step(td)
                 if running:
                     nxt = td["next"]
@@ -135,6 +142,7 @@ def main():
                     if xy < over_xy(tgt, env.base_env.num_cubes):
                         current["min_dz_over"] = dz if current["min_dz_over"] is None else min(current["min_dz_over"], dz)
                     current["placed"] |= placed
+                    current["still"] = current["still"] + 1 if float(td["action"][0, :3].norm()) < STILL else 0
                     current["released_over"] |= phase == "released_on_goal"
                     current["done"] |= bool(nxt["operator_success"][0, op])
                     phase_steps[phase] += 1
@@ -174,7 +182,7 @@ def main():
               f"start_dz={1000 * s['start_dz']:6.1f}mm min_xy={1000 * s['min_xy']:6.1f}mm "
               f"min_dz_over_goal={over}mm end_xy={1000 * s['end_xy']:6.1f}mm end_dz={1000 * s['end_dz']:6.1f}mm "
               f"max_tilt={s['max_tilt']:4.1f}deg placed={int(s['placed'])} released_over={int(s['released_over'])} "
-              f"{done}={int(s['done'])} q0={s['q0']:6.2f} return={s['ret']:6.2f}")
+              f"end_still={s['still']:3d} {done}={int(s['done'])} q0={s['q0']:6.2f} return={s['ret']:6.2f}")
     n = max(len(segments), 1)
     near = sum(s["min_xy"] < C.ON_TOP_XY for s in segments)
     print(f"segments={len(segments)} mean_steps={sum(s['steps'] for s in segments) / n:.1f} "
