@@ -156,7 +156,9 @@ REWARDS = {"rlops": RLOPS, "paper": TABLE_III, "rlops_let_go": _let_go(RLOPS), "
            "rlops_graded_let_go_toward_centre_withdraw_reach_above": _reach_from_above(_withdraw(STACK_RL)),
            "rlops_graded_let_go_toward_centre_reach_grasp": _reach_grasp(STACK_RL),
            "rlops_graded_let_go_toward_centre_withdraw_reach_grasp": _reach_grasp(_withdraw(STACK_RL)),
-           "rlops_graded_let_go_toward_centre_withdraw_slot_centre": _centre(_withdraw(STACK_RL), ("insert",))}
+           "rlops_graded_let_go_toward_centre_withdraw_slot_centre": _centre(_withdraw(STACK_RL), ("insert",)),
+           "rlops_graded_let_go_toward_centre_withdraw_slot_centre_reach_grasp":
+               _reach_grasp(_centre(_withdraw(STACK_RL), ("insert",)))}
 ELEMENTS = ("e1_open", "e1_close", "e1_release", "e1_let_go", "e1_graded_let_go", "e2", "e3", "e3_until_placed",
             "e4", "e4_until_placed", "e5", "e6", "e7", "e8", "e9", "e10", "e11", "e12", "e13", "e14", "e15", "e16",
             "penalties", "knocked_extra", "undone")

@@ -410,7 +410,8 @@ def test_toward_scores_the_cubes_approach_to_its_goal_not_its_speed(make_operato
 def test_the_withdraw_variants_change_only_the_operators_they_name():
     """``rlops_..._stack_withdraw`` swaps e3/e4 for e13 in stack alone (insert keeps stack_rl's terms);
     ``rlops_..._withdraw_insert`` withdraws both and adds the graded let-go to insert; ``..._withdraw_reach_grasp``
-    withdraws both and adds e16 to reach alone."""
+    withdraws both and adds e16 to reach alone; ``..._withdraw_slot_centre`` adds e14 to insert alone, and its
+    ``_reach_grasp`` e16 to reach on top."""
     from envs.rewards import REWARDS, STACK_RL
     base, both = STACK_RL, REWARDS["rlops_graded_let_go_toward_centre_withdraw"]
     stack_only = REWARDS["rlops_graded_let_go_toward_centre_stack_withdraw"]
@@ -421,7 +422,10 @@ def test_the_withdraw_variants_change_only_the_operators_they_name():
            {o: t for o, t in base.items() if o not in ("stack", "insert")}
     reach_grasp = REWARDS["rlops_graded_let_go_toward_centre_withdraw_reach_grasp"]
     assert reach_grasp == {**both, "reach": (*both["reach"], "e16")}
-    assert REWARDS["rlops_graded_let_go_toward_centre_withdraw_slot_centre"] == {**both, "insert": (*both["insert"], "e14")}
+    slot_centre = REWARDS["rlops_graded_let_go_toward_centre_withdraw_slot_centre"]
+    assert slot_centre == {**both, "insert": (*both["insert"], "e14")}
+    assert REWARDS["rlops_graded_let_go_toward_centre_withdraw_slot_centre_reach_grasp"] == \
+           {**slot_centre, "reach": (*slot_centre["reach"], "e16")}
 
 
 def test_slot_centre_pays_insert_for_a_cube_centred_over_its_slot(make_operator_env):
