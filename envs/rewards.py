@@ -114,9 +114,11 @@ def _centre(table: dict, operators: tuple = ("stack",)) -> dict:
     or learned; e10 paid 0.87 against 0.98 and e11 the same +5 for either (bench/RESULTS.md, "One set
     of operators"). Measured on the task mix with ``_withdraw``: the cube lands 4 mm off centre, TOWER3 0.75.
     ``operators=("insert",)``: insert scores its cube centred over its slot the same way. The learned insert
-    heads of the withdraw mix set the cube down 4-15 mm off the slot's centre, on its rim or bevel, and then
-    hold still until the time-out (e10's slope there is a hundredth per mm; the throat's clearance is 0.5 mm),
-    where the scripted insert centres to 0.3 mm first (bench/RESULTS.md, "The insert head's rim")."""
+    heads of the withdraw mix set the cube down beside the slot's mouth, 7-16 mm off its centre, and held still,
+    or left it in the lead-in 3-7 mm above its seat until the time-out (e10's slope there is a hundredth per mm; the
+    throat's clearance is 0.5 mm), where the scripted insert centres to 0.1-0.5 mm first. Measured on the task mix with ``_withdraw``: INSERT 1.00,
+    zero-shot INSERT2 0.90, INSERT_STACK and STACK_ON_SEATED 0.80 (seed 0, 120 k; bench/RESULTS.md, "Insert paid for
+    centring its cube")."""
     return {**table, **{o: (*table[o], "e14") for o in operators}}
 
 
