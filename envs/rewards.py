@@ -26,7 +26,7 @@ PLACED = 5.0            # e11: the cube rests where it goes, released (above any
 DROP_HEIGHT = 0.01      # e1_graded_let_go: a cube this little above its base, centred, lands on it if let go
 TOWARD = 5.0 / 0.05     # e12, per metre the cube came closer to its goal in the step: e8's 5 per m/s at 20 Hz
 WITHDRAWN = 0.03        # e13: the TCP this far above its placed cube's centre has the fingertips 1 cm over its top
-CENTRED = 0.01          # e14: a cube this far off its base's (or slot's) centre (xy) earns a quarter of the centring term
+CENTRED = 0.01          # e14: a cube this far off its base's or slot's centre (xy) earns a quarter of it
 REACH_HOVER = 0.05      # e15: reach keeps the TCP this far above its cube's centre while far from it,
 REACH_FREE = 0.04       # e15: and comes down freely within this xy distance (the floor ramps up over the next 4 cm)
 
@@ -115,10 +115,10 @@ def _centre(table: dict, operators: tuple = ("stack",)) -> dict:
     of operators"). Measured on the task mix with ``_withdraw``: the cube lands 4 mm off centre, TOWER3 0.75.
     ``operators=("insert",)``: insert scores its cube centred over its slot the same way. The learned insert
     heads of the withdraw mix set the cube down beside the slot's mouth, 7-16 mm off its centre, and held still,
-    or left it in the lead-in 3-7 mm above its seat until the time-out (e10's slope there is a hundredth per mm; the
-    throat's clearance is 0.5 mm), where the scripted insert centres to 0.1-0.5 mm first. Measured on the task mix with ``_withdraw``: INSERT 1.00,
-    zero-shot INSERT2 0.90, INSERT_STACK and STACK_ON_SEATED 0.80 (seed 0, 120 k; bench/RESULTS.md, "Insert paid for
-    centring its cube")."""
+    or left it in the lead-in 3-7 mm above its seat until the time-out (e10's slope there is a hundredth per mm;
+    the throat's clearance is 0.5 mm), where the scripted insert centres to 0.1-0.5 mm first. Measured on the task
+    mix with ``_withdraw``: INSERT 1.00, zero-shot INSERT2 0.90, INSERT_STACK and STACK_ON_SEATED 0.80 (seed 0,
+    120 k; bench/RESULTS.md, "Insert paid for centring its cube")."""
     return {**table, **{o: (*table[o], "e14") for o in operators}}
 
 

@@ -119,7 +119,8 @@ def main():
                     opened = td["action"].clone()
                     opened[:, 3] = 1.0                     # the taken action and the same with the gripper open, in one pass
                     actions = torch.cat([td["action"], opened]).unsqueeze(1).expand(-1, K, -1)
-                    q_taken, q_open = (learner.loss.critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, column]
+                    critic = learner.loss.critic
+                    q_taken, q_open = (critic(td["operator_obs"].expand(2, -1), actions).min(0).values[:, column]
                                        if has_critic else torch.full((2,), float("nan")))
                     grip_scale = float(actor(td["operator_obs"])[1][0, op, 3])
                 blk, tgt = (int(v[0]) for v in binding(td["binding"]))
